@@ -1,0 +1,259 @@
+//! The paper's seven performance tests, by forward integration at full pedal with the engine's
+//! WOT torque (built up with its first-order lag), the converter at launch, the CVT holding the
+//! engine at rated-power speed, and the front-axle traction limit with weight transfer.
+//!
+//! - Launch: from rest, idle, throttle step at t = 0: peak acceleration and its time, times to
+//!   48 and 96 km/h.
+//! - Passing: steady 80.5 km/h on the part-load schedule, throttle step; the CVT kicks down with
+//!   the engine speed rising at most [`KICKDOWN_RATE_RPM_PER_S`]: time to 128.7 km/h.
+//! - Top speed and gradeability at 88.5 km/h: steady state, best ratio at full load.
+
+use crate::architectures::conventional::Conventional;
+use crate::architectures::ArchId;
+use crate::error::{Result, SimError};
+use crate::units::{kph_to_mps, mps_to_kph, rpm_to_rad_per_s};
+use crate::vehicle::VehicleDoc;
+use serde::Serialize;
+
+/// Integration step of the full-pedal runs, s.
+pub const DT_S: f64 = 0.005;
+/// Fastest engine-speed rise during a CVT kickdown, rpm/s: production push-belt CVTs take
+/// about one second from cruise to rated speed (Srivastava & Haque 2009, sec. 5).
+pub const KICKDOWN_RATE_RPM_PER_S: f64 = 3000.0;
+/// Converter lock-up during a full-pedal launch: at this speed ratio.
+pub const WOT_LOCKUP_SPEED_RATIO: f64 = 0.9;
+
+/// The seven performance figures.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct PerformanceReport {
+    /// Architecture.
+    pub arch: ArchId,
+    /// Top speed, km/h.
+    pub top_speed_kph: f64,
+    /// Peak acceleration of the launch, m/s².
+    pub peak_accel_mps2: f64,
+    /// Time from the throttle step to peak acceleration, s.
+    pub time_to_peak_accel_s: f64,
+    /// 0-48 km/h, s.
+    pub t_0_48_kph_s: f64,
+    /// 0-96 km/h, s.
+    pub t_0_96_kph_s: f64,
+    /// 80.5-128.7 km/h, s.
+    pub t_80_129_kph_s: f64,
+    /// Steepest grade held at a steady 88.5 km/h, %.
+    pub gradeability_pct_at_88_kph: f64,
+}
+
+/// Runs the seven tests.
+pub fn performance(doc: &VehicleDoc) -> Result<PerformanceReport> {
+    doc.validate()?;
+    if doc.architecture != ArchId::Conventional {
+        return Err(SimError::Unsupported { what: format!("performance of architecture `{}`", doc.architecture) });
+    }
+    let veh = Conventional::from_doc(doc);
+    let launch = launch(&veh);
+    Ok(PerformanceReport {
+        arch: doc.architecture,
+        top_speed_kph: mps_to_kph(top_speed(&veh)),
+        peak_accel_mps2: launch.peak_accel,
+        time_to_peak_accel_s: launch.time_to_peak,
+        t_0_48_kph_s: launch.t48,
+        t_0_96_kph_s: launch.t96,
+        t_80_129_kph_s: passing(&veh),
+        gradeability_pct_at_88_kph: gradeability_pct(&veh, kph_to_mps(88.5)),
+    })
+}
+
+/// Greatest steady wheel force at speed `v`, N: the best CVT ratio at full load, limited by
+/// traction.
+pub fn max_wheel_force(veh: &Conventional, v: f64, grade: f64) -> f64 {
+    let e = &veh.engine;
+    let r = veh.chassis.wheel_radius_m;
+    let w_out = v / r * veh.final_drive.ratio;
+    let mut best: f64 = 0.0;
+    let n = 200;
+    for i in 0..=n {
+        let ratio = veh.cvt.min_ratio + (veh.cvt.max_ratio - veh.cvt.min_ratio) * i as f64 / n as f64;
+        let w = (ratio * w_out).max(e.idle_speed);
+        if w > e.max_speed {
+            continue;
+        }
+        let t_in = e.max_torque(w) - veh.cvt.spin_torque(w) - veh.accessory_w / w;
+        let t_out = veh.cvt.variator_output_torque(t_in, ratio);
+        best = best.max(veh.final_drive.output_torque(t_out) / r);
+    }
+    best.min(veh.chassis.traction_limit_n(0.0, grade))
+}
+
+/// Top speed, m/s: the highest speed where full-load force meets the road load.
+pub fn top_speed(veh: &Conventional) -> f64 {
+    let surplus = |v: f64| max_wheel_force(veh, v, 0.0) - veh.chassis.road_load(v, 0.0).total_n();
+    let mut v = 100.0;
+    while v > 0.0 && surplus(v) < 0.0 {
+        v -= 0.5;
+    }
+    let (mut lo, mut hi) = (v, v + 0.5);
+    for _ in 0..40 {
+        let mid = 0.5 * (lo + hi);
+        if surplus(mid) >= 0.0 {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    lo
+}
+
+/// Steepest grade held at steady speed `v`, % (rise over run).
+pub fn gradeability_pct(veh: &Conventional, v: f64) -> f64 {
+    let surplus = |g: f64| max_wheel_force(veh, v, g) - veh.chassis.road_load(v, g).total_n();
+    let (mut lo, mut hi) = (0.0, 1.0);
+    if surplus(0.0) < 0.0 {
+        return 0.0;
+    }
+    for _ in 0..50 {
+        let mid = 0.5 * (lo + hi);
+        if surplus(mid) >= 0.0 {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    100.0 * lo
+}
+
+struct Launch {
+    peak_accel: f64,
+    time_to_peak: f64,
+    t48: f64,
+    t96: f64,
+}
+
+/// Full-pedal state: vehicle speed, engine speed, converter locked, throttle build-up.
+struct WotState {
+    v: f64,
+    w_e: f64,
+    locked: bool,
+    t: f64,
+    accel: f64,
+}
+
+/// One full-pedal integration step. `target` is the engine speed the CVT aims for and
+/// `max_rise` limits its rise per step when locked (kickdown), rad/s.
+fn wot_step(veh: &Conventional, s: &mut WotState, target: f64, max_rise: f64) {
+    let e = &veh.engine;
+    let c = &veh.chassis;
+    let r = c.wheel_radius_m;
+    let fd = veh.final_drive.ratio;
+    let w_out = s.v / r * fd;
+    let build = if e.torque_build_up_time_s > 0.0 { 1.0 - (-s.t / e.torque_build_up_time_s).exp() } else { 1.0 };
+    let road = c.road_load(s.v, 0.0).total_n();
+    let m_eq = c.equivalent_mass_kg();
+    let drive = |w: f64| (build * e.max_torque(w)).max(0.0) - veh.cvt.spin_torque(w) - veh.accessory_w / w;
+    let (force, w_next);
+    match (&veh.converter, s.locked) {
+        (Some(tc), false) => {
+            let ratio = veh.cvt.max_ratio;
+            let w_t = ratio * w_out;
+            let p = tc.at_speeds(s.w_e, w_t);
+            let t_avail = drive(s.w_e);
+            // Engine speed is a state: its inertia absorbs the torque surplus over the pump.
+            w_next = (s.w_e + (t_avail - p.pump_torque) / e.inertia_kg_m2.max(1e-3) * DT_S).clamp(e.idle_speed, e.max_speed);
+            let t_out = veh.cvt.variator_output_torque(p.turbine_torque, ratio);
+            force = veh.final_drive.output_torque(t_out) / r;
+            if s.w_e > 0.0 && w_t / s.w_e >= WOT_LOCKUP_SPEED_RATIO && s.v >= tc.lockup_speed_mps {
+                s.locked = true;
+            }
+        }
+        _ => {
+            // Locked (or clutch closed): engine speed set by the ratio, aiming at `target`.
+            let ratio_for = |w: f64| (w / w_out.max(1e-6)).clamp(veh.cvt.min_ratio, veh.cvt.max_ratio);
+            let aim = target.min(s.w_e + max_rise);
+            let ratio = ratio_for(aim);
+            let w = (ratio * w_out).max(e.idle_speed);
+            let p_j = e.inertia_kg_m2 * (w * w - s.w_e * s.w_e) / (2.0 * DT_S);
+            let t_in = drive(w) - p_j / w;
+            let t_out = veh.cvt.variator_output_torque(t_in, ratio);
+            force = veh.final_drive.output_torque(t_out) / r;
+            w_next = w;
+        }
+    }
+    let force = force.min(c.traction_limit_n(s.accel, 0.0));
+    let a = (force - road) / m_eq;
+    s.accel = a;
+    s.v = (s.v + a * DT_S).max(0.0);
+    s.w_e = w_next;
+    s.t += DT_S;
+}
+
+fn launch(veh: &Conventional) -> Launch {
+    let target = veh.engine.peak_power_speed;
+    let mut s = WotState { v: 0.0, w_e: veh.engine.idle_speed, locked: veh.converter.is_none(), t: 0.0, accel: 0.0 };
+    let (mut peak, mut t_peak) = (0.0, 0.0);
+    let (mut t48, mut t96) = (f64::NAN, f64::NAN);
+    let (v48, v96) = (kph_to_mps(48.0), kph_to_mps(96.0));
+    while s.t < 60.0 && t96.is_nan() {
+        let v_before = s.v;
+        wot_step(veh, &mut s, target, f64::INFINITY);
+        if s.accel > peak {
+            peak = s.accel;
+            t_peak = s.t;
+        }
+        let cross = |vx: f64| s.t - DT_S * (s.v - vx) / (s.v - v_before).max(1e-12);
+        if t48.is_nan() && s.v >= v48 {
+            t48 = cross(v48);
+        }
+        if t96.is_nan() && s.v >= v96 {
+            t96 = cross(v96);
+        }
+    }
+    Launch { peak_accel: peak, time_to_peak: t_peak, t48, t96 }
+}
+
+fn passing(veh: &Conventional) -> f64 {
+    let (v0, v1) = (kph_to_mps(80.5), kph_to_mps(128.7));
+    // Steady cruise: the part-load schedule's engine speed for the road-load power.
+    let r = veh.chassis.wheel_radius_m;
+    let w_out = v0 / r * veh.final_drive.ratio;
+    let p_cruise = veh.chassis.road_load(v0, 0.0).total_n() * v0 + veh.accessory_w;
+    let ratio = veh.cvt.scheduled_ratio(w_out, p_cruise, veh.optimal_speed.eval(p_cruise));
+    let w_cruise = (ratio * w_out).max(veh.engine.idle_speed);
+    let mut s = WotState { v: v0, w_e: w_cruise, locked: true, t: 0.0, accel: 0.0 };
+    let max_rise = rpm_to_rad_per_s(KICKDOWN_RATE_RPM_PER_S) * DT_S;
+    while s.t < 60.0 {
+        let v_before = s.v;
+        wot_step(veh, &mut s, veh.engine.peak_power_speed, max_rise);
+        if s.v >= v1 {
+            return s.t - DT_S * (s.v - v1) / (s.v - v_before).max(1e-12);
+        }
+    }
+    f64::NAN
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::presets::conventional;
+
+    #[test]
+    fn more_power_is_never_slower() {
+        let base = performance(&conventional()).unwrap();
+        let mut strong = conventional();
+        strong.engine.peak_power_w *= 1.1;
+        strong.engine.peak_torque_nm *= 1.1;
+        let fast = performance(&strong).unwrap();
+        assert!(fast.t_0_96_kph_s <= base.t_0_96_kph_s);
+        assert!(fast.top_speed_kph >= base.top_speed_kph);
+        assert!(fast.gradeability_pct_at_88_kph >= base.gradeability_pct_at_88_kph);
+    }
+
+    #[test]
+    fn heavier_is_never_faster() {
+        let base = performance(&conventional()).unwrap();
+        let mut heavy = conventional();
+        heavy.mass_kg += 200.0;
+        let slow = performance(&heavy).unwrap();
+        assert!(slow.t_0_96_kph_s > base.t_0_96_kph_s);
+        assert!(slow.gradeability_pct_at_88_kph < base.gradeability_pct_at_88_kph);
+    }
+}

@@ -1,0 +1,306 @@
+//! The conventional powertrain: engine, torque converter (or none), CVT, final drive, wheels.
+//!
+//! [`Conventional::step`] solves one time step backward from a wheel-speed demand: given the
+//! step-average speed and the acceleration asked for, it finds the CVT ratio, the converter
+//! state, the engine operating point and fuel, and how much of the demand the powertrain can
+//! deliver (the rest of a braking demand goes to the friction brakes; a traction demand beyond
+//! the engine's reach is reported as a shortfall). Both steppers in [`crate::sim`] use it.
+
+use crate::components::chassis::Chassis;
+use crate::components::cvt::Cvt;
+use crate::components::engine::Engine;
+use crate::components::final_drive::FinalDrive;
+use crate::components::torque_converter::TorqueConverter;
+use crate::fuel::GASOLINE_LHV_J_PER_G;
+use crate::interp::Table1;
+use crate::vehicle::VehicleDoc;
+
+/// The assembled conventional vehicle.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Conventional {
+    /// Body and road load.
+    pub chassis: Chassis,
+    /// Engine.
+    pub engine: Engine,
+    /// Torque converter, if fitted.
+    pub converter: Option<TorqueConverter>,
+    /// CVT.
+    pub cvt: Cvt,
+    /// Final drive.
+    pub final_drive: FinalDrive,
+    /// Accessory power at the crank, W.
+    pub accessory_w: f64,
+    /// Most efficient engine speed (rad/s) against engine power (W).
+    pub optimal_speed: Table1,
+    /// Cold start: initial extra fuel fraction and time constant (s).
+    pub cold_start: (f64, f64),
+}
+
+/// What the stepper asks of one step.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct StepDemand {
+    /// Time since key-on at the middle of the step, s.
+    pub time_s: f64,
+    /// Step length, s.
+    pub dt_s: f64,
+    /// Step-average vehicle speed, m/s.
+    pub speed_mps: f64,
+    /// Acceleration asked for, m/s².
+    pub accel_mps2: f64,
+    /// Road grade, rise over run.
+    pub grade: f64,
+    /// Apply the cold-start fuel penalty.
+    pub cold_start: bool,
+}
+
+/// Result of one step. Energies in J over the step.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct StepResult {
+    /// Wheel force the demand needed, N.
+    pub required_force_n: f64,
+    /// Tractive force the powertrain could not deliver (0 when the demand was met), N.
+    pub shortfall_n: f64,
+    /// Engine speed, rad/s.
+    pub engine_speed: f64,
+    /// Engine brake torque (including the inertia share), N·m.
+    pub engine_torque: f64,
+    /// Fuel rate, g/s.
+    pub fuel_rate_g_per_s: f64,
+    /// Of which cold-start extra, g/s.
+    pub cold_extra_g_per_s: f64,
+    /// CVT ratio.
+    pub ratio: f64,
+    /// Lock-up clutch closed (or no converter).
+    pub locked: bool,
+    /// Fuel cut-off active.
+    pub fuel_cut: bool,
+    /// Power at the wheels delivered by the powertrain, W.
+    pub wheel_power_w: f64,
+    /// Friction brake power (≥ 0), W.
+    pub brake_power_w: f64,
+    /// Energy terms of the step, J.
+    pub energy: StepEnergy,
+}
+
+/// Energy terms of one step, J.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct StepEnergy {
+    /// Fuel energy.
+    pub fuel: f64,
+    /// Aerodynamic work.
+    pub aero: f64,
+    /// Rolling work.
+    pub rolling: f64,
+    /// Grade work.
+    pub grade: f64,
+    /// Kinetic energy change of vehicle, wheels and engine.
+    pub kinetic: f64,
+    /// Engine loss.
+    pub engine_loss: f64,
+    /// Converter loss.
+    pub converter_loss: f64,
+    /// CVT loss.
+    pub transmission_loss: f64,
+    /// Final drive loss.
+    pub final_drive_loss: f64,
+    /// Brake dissipation.
+    pub brake_loss: f64,
+    /// Accessories.
+    pub accessory: f64,
+}
+
+/// State carried between steps.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PowertrainState {
+    /// Engine speed at the end of the previous step, rad/s.
+    pub engine_speed: f64,
+}
+
+impl Conventional {
+    /// Assembles the vehicle from a validated document.
+    pub fn from_doc(doc: &VehicleDoc) -> Conventional {
+        let engine = Engine::from_doc(&doc.engine);
+        let optimal_speed = optimal_speed_line(&engine);
+        Conventional {
+            chassis: Chassis::from_doc(doc),
+            converter: doc.torque_converter.as_ref().map(TorqueConverter::from_doc),
+            cvt: Cvt::from_doc(&doc.cvt),
+            final_drive: FinalDrive { ratio: doc.final_drive.ratio, efficiency: doc.final_drive.efficiency },
+            accessory_w: doc.accessory_power_w,
+            optimal_speed,
+            cold_start: (doc.cold_start.initial_fuel_penalty_fraction, doc.cold_start.warm_up_time_constant_s),
+            engine,
+        }
+    }
+
+    /// Initial state: engine idling.
+    pub fn initial_state(&self) -> PowertrainState {
+        PowertrainState { engine_speed: self.engine.idle_speed }
+    }
+
+    /// Solves one step (see module docs) and advances `state`.
+    pub fn step(&self, state: &mut PowertrainState, d: &StepDemand) -> StepResult {
+        let c = &self.chassis;
+        let e = &self.engine;
+        let v = d.speed_mps;
+        let r = c.wheel_radius_m;
+        let road = c.road_load(v, d.grade);
+        let m_eq = c.equivalent_mass_kg();
+        let f_req = road.total_n() + m_eq * d.accel_mps2;
+        let w_wheel = v / r;
+        let w_out = w_wheel * self.final_drive.ratio;
+        let t_wheel_req = f_req * r;
+        let t_out_req = self.final_drive.input_torque(t_wheel_req);
+        let p_demand = (t_out_req * w_out).max(0.0) + self.accessory_w;
+
+        let locked = match &self.converter {
+            None => true,
+            Some(tc) => v >= tc.lockup_speed_mps,
+        };
+        let dt = d.dt_s;
+        let w_prev = state.engine_speed;
+        let inertia_power = |w: f64| e.inertia_kg_m2 * (w * w - w_prev * w_prev) / (2.0 * dt);
+
+        let mut out = StepResult { required_force_n: f_req, locked, ..Default::default() };
+        let (w_e, t_e, fuel_on, ratio, t_wheel_dl, converter_loss_w, transmission_loss_w);
+
+        if locked && w_out > 0.0 {
+            let opt = self.optimal_speed.eval(p_demand);
+            let mut rt = self.cvt.scheduled_ratio(w_out, p_demand, opt);
+            // The engine never runs below idle or above its maximum speed.
+            rt = rt.max(e.idle_speed / w_out).min(e.max_speed / w_out);
+            let w = rt * w_out;
+            let t_spin = self.cvt.spin_torque(w);
+            let t_acc = self.accessory_w / w;
+            let p_j = inertia_power(w);
+            let t_var_in = self.cvt.variator_input_torque(t_out_req, rt);
+            let t_req = t_var_in + t_spin + t_acc + p_j / w;
+            let t_ct = e.closed_throttle_torque(w);
+            let t_max = e.max_torque(w);
+            let cut = t_req < 0.0 && w >= e.fuel_cut_off_min_speed;
+            let t_eng = if cut { t_req.max(t_ct) } else { t_req.min(t_max) };
+            // What reaches the wheels when the engine torque is limited.
+            let t_var_dl = t_eng - t_spin - t_acc - p_j / w;
+            let t_out_dl = self.cvt.variator_output_torque(t_var_dl, rt);
+            let t_w_dl = self.final_drive.output_torque(t_out_dl);
+            w_e = w;
+            t_e = t_eng;
+            fuel_on = !cut;
+            ratio = rt;
+            t_wheel_dl = t_w_dl;
+            converter_loss_w = 0.0;
+            transmission_loss_w = t_spin * w + (t_var_dl * w - t_out_dl * w_out);
+            out.fuel_cut = cut;
+        } else {
+            // Converter open (launch, creep, standstill) with the CVT at its launch ratio.
+            let rt = self.cvt.max_ratio;
+            let w_t = rt * w_out;
+            let t_t_req = self.cvt.variator_input_torque(t_out_req, rt);
+            let point = match &self.converter {
+                Some(tc) => {
+                    let creep = tc.at_speeds(e.idle_speed, w_t);
+                    if t_t_req > creep.turbine_torque {
+                        tc.for_turbine(w_t, t_t_req)
+                    } else {
+                        creep
+                    }
+                }
+                // No converter (starting clutch) and not moving: clutch open, engine idles.
+                None => crate::components::torque_converter::ConverterPoint {
+                    pump_speed: e.idle_speed,
+                    pump_torque: 0.0,
+                    turbine_torque: 0.0,
+                },
+            };
+            let w = point.pump_speed.clamp(e.idle_speed, e.max_speed);
+            let t_spin = self.cvt.spin_torque(w);
+            let t_acc = self.accessory_w / w;
+            let p_j = inertia_power(w);
+            let t_req = point.pump_torque + t_spin + t_acc + p_j / w;
+            let t_max = e.max_torque(w);
+            let t_eng = t_req.min(t_max);
+            let scale = if t_req > t_max && point.pump_torque > 0.0 {
+                ((t_max - t_spin - t_acc - p_j / w) / point.pump_torque).max(0.0)
+            } else {
+                1.0
+            };
+            let t_p = point.pump_torque * scale;
+            let t_t = point.turbine_torque * scale;
+            let t_out_dl = self.cvt.variator_output_torque(t_t, rt);
+            w_e = w;
+            t_e = t_eng;
+            fuel_on = true;
+            ratio = rt;
+            t_wheel_dl = self.final_drive.output_torque(t_out_dl);
+            converter_loss_w = t_p * w - t_t * w_t;
+            transmission_loss_w = t_spin * w + (t_t * w_t - t_out_dl * w_out);
+        }
+
+        let p_j = inertia_power(w_e);
+        state.engine_speed = w_e;
+        let cold = if d.cold_start { self.cold_start.0 * (-d.time_s / self.cold_start.1).exp() } else { 0.0 };
+        let base_fuel = if fuel_on { e.fuel_rate(w_e, t_e) } else { 0.0 };
+        out.fuel_rate_g_per_s = base_fuel * (1.0 + cold);
+        out.cold_extra_g_per_s = base_fuel * cold;
+        out.engine_speed = w_e;
+        out.engine_torque = t_e;
+        out.ratio = ratio;
+
+        // Delivered wheel torque versus demand: the excess of a delivered torque goes to the
+        // brakes; a deficit in traction is a shortfall.
+        let diff = t_wheel_dl - t_wheel_req; // > 0: brakes absorb; < 0: shortfall
+        let (brake_w, shortfall_n) = if diff >= 0.0 { (diff * w_wheel, 0.0) } else { (0.0, -diff / r) };
+        out.brake_power_w = brake_w;
+        out.shortfall_n = if f_req > 0.0 { shortfall_n } else { 0.0 };
+        out.wheel_power_w = t_wheel_dl * w_wheel;
+
+        let fuel_j = out.fuel_rate_g_per_s * dt * GASOLINE_LHV_J_PER_G;
+        let fd_loss_w = {
+            let t_out_dl = self.final_drive.input_torque(t_wheel_dl);
+            t_out_dl * w_out - t_wheel_dl * w_wheel
+        };
+        out.energy = StepEnergy {
+            fuel: fuel_j,
+            aero: road.aero_n * v * dt,
+            rolling: road.rolling_n * v * dt,
+            grade: road.grade_n * v * dt,
+            kinetic: m_eq * d.accel_mps2 * v * dt + p_j * dt,
+            engine_loss: fuel_j - t_e * w_e * dt,
+            converter_loss: converter_loss_w * dt,
+            transmission_loss: transmission_loss_w * dt,
+            final_drive_loss: fd_loss_w * dt,
+            brake_loss: brake_w * dt,
+            accessory: self.accessory_w * dt,
+        };
+        out
+    }
+}
+
+/// For each engine power, the speed (rad/s) with the lowest fuel rate, using at most 90 % of
+/// WOT torque (a production reserve for drivability).
+fn optimal_speed_line(e: &Engine) -> Table1 {
+    let n_p = 41;
+    let mut ps = Vec::with_capacity(n_p);
+    let mut ws = Vec::with_capacity(n_p);
+    for i in 0..n_p {
+        let p = e.peak_power_w * 0.9 * i as f64 / (n_p - 1) as f64;
+        let mut best = (f64::INFINITY, e.idle_speed);
+        let n_w = 120;
+        for j in 0..=n_w {
+            let w = e.idle_speed + (e.peak_power_speed - e.idle_speed) * j as f64 / n_w as f64;
+            let t = p / w;
+            if t > 0.9 * e.max_torque(w) {
+                continue;
+            }
+            let f = e.fuel_rate(w, t);
+            if f < best.0 {
+                best = (f, w);
+            }
+        }
+        ps.push(p);
+        ws.push(best.1);
+    }
+    // The optimum at zero power is meaningless (no output); take idle.
+    ws[0] = e.idle_speed;
+    Table1::new(ps, ws)
+}

@@ -1,0 +1,101 @@
+//! Powertrain architectures: the paper's conventional baseline and its five hybrids.
+//!
+//! The architecture is an enum with `match` dispatch (FASTSim's shape), so every id the command
+//! line, the API and the UI accept is listed here once.
+
+use crate::error::{Result, SimError};
+use serde::{Deserialize, Serialize};
+
+/// Identifier of a powertrain architecture, shared by CLI, API and UI.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize, Default)]
+#[serde(rename_all = "kebab-case")]
+pub enum ArchId {
+    /// Engine, torque converter, CVT (paper section 3.1).
+    #[default]
+    Conventional,
+    /// Belt integrated starter-generator, mild hybrid (section 3.2).
+    BIsg,
+    /// Crankshaft ISG, mild hybrid (section 3.3).
+    MildCIsg,
+    /// Crankshaft ISG between a starting clutch and the CVT, strong hybrid (section 3.4).
+    StrongCIsg,
+    /// One-mode (input split) electric variable transmission (section 3.5).
+    OneModeEvt,
+    /// Two-mode (compound split) electric variable transmission (section 3.6).
+    TwoModeEvt,
+}
+
+impl ArchId {
+    /// Every architecture, in the paper's order.
+    pub const ALL: [ArchId; 6] = [
+        ArchId::Conventional,
+        ArchId::BIsg,
+        ArchId::MildCIsg,
+        ArchId::StrongCIsg,
+        ArchId::OneModeEvt,
+        ArchId::TwoModeEvt,
+    ];
+
+    /// The id as written on the command line and in JSON.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            ArchId::Conventional => "conventional",
+            ArchId::BIsg => "b-isg",
+            ArchId::MildCIsg => "mild-c-isg",
+            ArchId::StrongCIsg => "strong-c-isg",
+            ArchId::OneModeEvt => "one-mode-evt",
+            ArchId::TwoModeEvt => "two-mode-evt",
+        }
+    }
+
+    /// Human-readable name.
+    pub fn name(self) -> &'static str {
+        match self {
+            ArchId::Conventional => "Conventional (2.2 L engine, CVT)",
+            ArchId::BIsg => "B-ISG mild hybrid",
+            ArchId::MildCIsg => "Mild C-ISG hybrid",
+            ArchId::StrongCIsg => "Strong C-ISG hybrid",
+            ArchId::OneModeEvt => "One-mode EVT",
+            ArchId::TwoModeEvt => "Two-mode EVT",
+        }
+    }
+
+    /// Parses an id, naming the known ones on failure.
+    pub fn parse(id: &str) -> Result<ArchId> {
+        ArchId::ALL.iter().copied().find(|a| a.as_str() == id).ok_or_else(|| SimError::UnknownId {
+            kind: "architecture".into(),
+            id: id.into(),
+            known: ArchId::ALL.iter().map(|a| a.as_str().to_string()).collect(),
+        })
+    }
+}
+
+impl std::fmt::Display for ArchId {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.as_str())
+    }
+}
+
+impl std::str::FromStr for ArchId {
+    type Err = SimError;
+    fn from_str(s: &str) -> Result<Self> {
+        ArchId::parse(s)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn ids_round_trip_through_serde_and_parse() {
+        for a in ArchId::ALL {
+            let json = serde_json::to_string(&a).unwrap();
+            assert_eq!(json, format!("\"{}\"", a.as_str()));
+            assert_eq!(ArchId::parse(a.as_str()).unwrap(), a);
+        }
+        assert!(ArchId::parse("series").is_err());
+    }
+}
+
+pub mod conventional;

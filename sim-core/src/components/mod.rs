@@ -1,0 +1,8 @@
+//! Powertrain and vehicle components. Each holds its parameters and pure functions of the
+//! step's speeds and torques; the steppers in [`crate::sim`] own the state.
+
+pub mod chassis;
+pub mod cvt;
+pub mod engine;
+pub mod final_drive;
+pub mod torque_converter;

@@ -1,0 +1,115 @@
+//! Table interpolation on the fast path: 1-D piecewise-linear and 2-D bilinear on uniform grids.
+
+/// A piecewise-linear function of one variable, clamped at both ends.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Table1 {
+    x: Vec<f64>,
+    y: Vec<f64>,
+}
+
+impl Table1 {
+    /// Builds a table; `x` must be strictly increasing and as long as `y` (checked by debug asserts;
+    /// callers build tables from validated data).
+    pub fn new(x: Vec<f64>, y: Vec<f64>) -> Table1 {
+        debug_assert!(x.len() == y.len() && x.len() >= 2);
+        debug_assert!(x.windows(2).all(|w| w[1] > w[0]));
+        Table1 { x, y }
+    }
+
+    /// Value at `x`, clamped to the end values outside the table.
+    #[inline]
+    pub fn eval(&self, x: f64) -> f64 {
+        let xs = &self.x;
+        let n = xs.len();
+        if x <= xs[0] {
+            return self.y[0];
+        }
+        if x >= xs[n - 1] {
+            return self.y[n - 1];
+        }
+        // Tables here are short (< 32 points): a linear scan beats a binary search.
+        let mut i = 1;
+        while xs[i] < x {
+            i += 1;
+        }
+        let f = (x - xs[i - 1]) / (xs[i] - xs[i - 1]);
+        self.y[i - 1] + f * (self.y[i] - self.y[i - 1])
+    }
+
+    /// The breakpoints.
+    pub fn xs(&self) -> &[f64] {
+        &self.x
+    }
+
+    /// The values.
+    pub fn ys(&self) -> &[f64] {
+        &self.y
+    }
+}
+
+/// A bilinear table on a uniform grid, clamped at the edges.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Grid2 {
+    x0: f64,
+    dx: f64,
+    nx: usize,
+    y0: f64,
+    dy: f64,
+    ny: usize,
+    /// Row-major: `z[i * ny + j]` at `x0 + i dx`, `y0 + j dy`.
+    z: Vec<f64>,
+}
+
+impl Grid2 {
+    /// Builds a grid from its origin, spacing, sizes and row-major values.
+    pub fn new(x0: f64, dx: f64, nx: usize, y0: f64, dy: f64, ny: usize, z: Vec<f64>) -> Grid2 {
+        debug_assert!(z.len() == nx * ny && nx >= 2 && ny >= 2 && dx > 0.0 && dy > 0.0);
+        Grid2 { x0, dx, nx, y0, dy, ny, z }
+    }
+
+    /// Bilinear value at (`x`, `y`), clamped to the grid.
+    #[inline]
+    pub fn eval(&self, x: f64, y: f64) -> f64 {
+        let fx = ((x - self.x0) / self.dx).clamp(0.0, (self.nx - 1) as f64);
+        let fy = ((y - self.y0) / self.dy).clamp(0.0, (self.ny - 1) as f64);
+        let i = (fx as usize).min(self.nx - 2);
+        let j = (fy as usize).min(self.ny - 2);
+        let tx = fx - i as f64;
+        let ty = fy - j as f64;
+        let r0 = i * self.ny + j;
+        let r1 = r0 + self.ny;
+        let a = self.z[r0] + ty * (self.z[r0 + 1] - self.z[r0]);
+        let b = self.z[r1] + ty * (self.z[r1 + 1] - self.z[r1]);
+        a + tx * (b - a)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn table1_interpolates_and_clamps() {
+        let t = Table1::new(vec![0.0, 1.0, 3.0], vec![0.0, 10.0, 30.0]);
+        assert_eq!(t.eval(-1.0), 0.0);
+        assert_eq!(t.eval(0.5), 5.0);
+        assert_eq!(t.eval(2.0), 20.0);
+        assert_eq!(t.eval(9.0), 30.0);
+    }
+
+    #[test]
+    fn grid2_is_exact_on_bilinear_functions() {
+        let f = |x: f64, y: f64| 1.0 + 2.0 * x + 3.0 * y + 0.5 * x * y;
+        let mut z = Vec::new();
+        for i in 0..4 {
+            for j in 0..3 {
+                z.push(f(i as f64 * 0.5, 10.0 + j as f64 * 2.0));
+            }
+        }
+        let g = Grid2::new(0.0, 0.5, 4, 10.0, 2.0, 3, z);
+        for (x, y) in [(0.2, 11.0), (1.4, 13.9), (0.0, 10.0), (1.5, 14.0)] {
+            assert!((g.eval(x, y) - f(x, y)).abs() < 1e-12);
+        }
+        assert!((g.eval(5.0, 100.0) - f(1.5, 14.0)).abs() < 1e-12);
+    }
+}

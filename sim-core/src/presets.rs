@@ -1,0 +1,146 @@
+//! Preset vehicles: the paper's base vehicle (section 3.1) and, later, its hybrids.
+//!
+//! Values the paper gives are marked "paper". Every other value is a calibration choice within
+//! the range a public source supports, with the source beside it. The conventional calibration
+//! is frozen: the hybrid presets reuse it unchanged.
+
+use crate::architectures::ArchId;
+use crate::error::{Result, SimError};
+use crate::vehicle::{ColdStartDoc, CvtDoc, EngineDoc, FinalDriveDoc, TorqueConverterDoc, VehicleDoc};
+
+/// The paper's conventional base vehicle: 1588 kg FWD compact SUV, 2.2 L I4, CVT, 4.98 final drive.
+pub fn conventional() -> VehicleDoc {
+    VehicleDoc {
+        name: "Liao et al. base vehicle: FWD compact SUV, 2.2 L I4, CVT".into(),
+        architecture: ArchId::Conventional,
+        // paper, section 3.1
+        mass_kg: 1588.0,
+        frontal_area_m2: 2.59,
+        drag_coefficient: 0.397,
+        air_density_kg_per_m3: 1.2555,
+        // Radial passenger-car tires on asphalt: 0.008-0.012 (Wong, Theory of Ground Vehicles,
+        // 4th ed., sec. 1.2.2); the brief allows 0.008-0.011.
+        rolling_resistance_coefficient: 0.009,
+        // 235/65R16, the tire of the 2002-07 FWD 2.2 L/CVT Saturn VUE that matches the paper's
+        // vehicle: unloaded radius 0.356 m; rolling radius about 0.97 of it (Gillespie,
+        // Fundamentals of Vehicle Dynamics, ch. 2) = 0.345 m.
+        tire_rolling_radius_m: 0.345,
+        // Peak friction on dry asphalt 0.8-0.9 (Wong, table 1.3).
+        tire_road_friction: 0.85,
+        // Saturn VUE wheelbase 106.6 in = 2.71 m (manufacturer specification).
+        wheelbase_m: 2.71,
+        // Compact SUV: static stability factor about 1.2 with a 1.54 m track gives
+        // h = 1.54 / (2 x 1.2) = 0.64 m (NHTSA rollover-rating method); 0.62 m chosen.
+        cg_height_m: 0.62,
+        // FWD compact SUVs carry 58-62 % of curb weight on the front axle (manufacturer data).
+        front_weight_fraction: 0.60,
+        // 4 x 0.815 kg·m² per wheel with tire, brake and half shaft (FASTSim default wheel
+        // inertia, NREL FASTSim 3 `veh_defaults`).
+        wheels_inertia_kg_m2: 4.0 * 0.815,
+        // Alternator-fed electrical load plus power steering, taken at the crank: within the
+        // 300-700 W that FASTSim and ADVISOR use for light-duty vehicles.
+        accessory_power_w: 500.0,
+        final_drive: FinalDriveDoc {
+            ratio: 4.98, // paper
+            // Helical-gear FWD final drive and differential: 0.97-0.99 (Naunheimer et al.,
+            // Automotive Transmissions, 2nd ed., sec. 3.4).
+            efficiency: 0.98,
+        },
+        engine: EngineDoc {
+            // Saturn 1.9 L DOHC I4 map (ADVISOR FC_SI95), scaled; see components::engine.
+            base_map: "FC_SI95".into(),
+            displacement_l: 2.2, // paper
+            peak_power_w: 102_000.0, // paper
+            peak_power_speed_rpm: 5200.0, // paper
+            peak_torque_nm: 198.0, // paper
+            peak_torque_speed_rpm: 4400.0, // paper
+            // GM Ecotec 2.2 L (L61) warm idle in drive: 700-800 rpm (GM service data).
+            idle_speed_rpm: 750.0,
+            // Ecotec L61 fuel cut-off (redline) 6300 rpm (GM specification).
+            max_speed_rpm: 6300.0,
+            // Crank, flywheel/flexplate and converter pump of a 2 L-class I4: 0.15-0.20 kg·m²
+            // (Guzzella & Sciarretta, Vehicle Propulsion Systems, 3rd ed., sec. 3.2).
+            inertia_kg_m2: 0.17,
+            // Manifold filling and throttle actuation of a port-injected SI engine: a first-order
+            // lag of a few tenths of a second (Guzzella & Onder, Introduction to Modeling and
+            // Control of IC Engine Systems, sec. 2.3).
+            torque_build_up_time_s: 0.5,
+            // Deceleration fuel cut-off ends near 1000-1200 rpm in production calibrations.
+            fuel_cut_off_min_speed_rpm: 1100.0,
+        },
+        cvt: CvtDoc {
+            min_ratio: 0.47, // paper
+            max_ratio: 2.63, // paper
+            // Production CVT schedules hold roughly 1200-1500 rpm in light cruise and raise engine
+            // speed with pedal (Srivastava & Haque, "A review on belt and chain CVT",
+            // Mech. Mach. Theory 44 (2009)); calibrated within that band.
+            schedule_floor_rpm: 1300.0,
+            schedule_floor_rise_rpm_per_kw: 40.0,
+            // Hydraulic pump and spin losses of a push-belt CVT: 1-2 kW at high line pressure,
+            // a few hundred W at light load (Srivastava & Haque 2009; Bosch push-belt data).
+            spin_loss_torque_nm: 2.5,
+            spin_loss_torque_nm_per_krpm: 1.0,
+            // Variator (belt) loss: 3-6 % of transmitted power at medium/high load
+            // (Srivastava & Haque 2009, sec. 4).
+            belt_loss_fraction: 0.04,
+        },
+        torque_converter: Some(TorqueConverterDoc {
+            // 150 rpm/sqrt(N·m) = 175 rpm/sqrt(lbf·ft): stall near 2100 rpm at full torque,
+            // typical for 2 L-class engines (Kotwicki, SAE 820393).
+            stall_k_factor_rpm_per_sqrt_nm: 150.0,
+            // Single-stage three-element converters: stall torque ratio 1.8-2.5 (Kotwicki 1982).
+            stall_torque_ratio: 2.0,
+            coupling_speed_ratio: 0.85,
+            // CVT converters lock early, around 15-25 km/h, to cut slip losses.
+            lockup_speed_kph: 20.0,
+        }),
+        cold_start: ColdStartDoc {
+            // Gasoline light-duty vehicles use 7-12 % more fuel in FTP bag 1 (cold) than in
+            // bag 3 (hot) on the same speed trace (ANL Downloadable Dynamometer Database);
+            // calibrated to that band, see analysis::fuel_economy.
+            initial_fuel_penalty_fraction: 0.35,
+            warm_up_time_constant_s: 180.0,
+        },
+    }
+}
+
+/// The preset document for an architecture.
+pub fn preset(arch: ArchId) -> Result<VehicleDoc> {
+    match arch {
+        ArchId::Conventional => Ok(conventional()),
+        other => Err(SimError::Unsupported { what: format!("architecture `{other}` (hybrid models are not built yet)") }),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn conventional_preset_is_valid_and_round_trips() {
+        let doc = conventional();
+        doc.validate().unwrap();
+        let back = VehicleDoc::from_json(&doc.to_json()).unwrap();
+        assert_eq!(back, doc);
+    }
+
+    #[test]
+    fn unknown_key_is_rejected_with_its_name() {
+        let mut v: serde_json::Value = serde_json::from_str(&conventional().to_json()).unwrap();
+        v["mass_lb"] = serde_json::json!(3500);
+        let err = VehicleDoc::from_json(&v.to_string()).unwrap_err().to_string();
+        assert!(err.contains("mass_lb"), "{err}");
+    }
+
+    #[test]
+    fn bad_values_name_field_value_and_range() {
+        let mut doc = conventional();
+        doc.mass_kg = -5.0;
+        doc.engine.idle_speed_rpm = 0.0;
+        let errs = doc.validation_errors();
+        assert_eq!(errs.len(), 2, "{errs:?}");
+        assert_eq!(errs[1].field(), Some("engine.idle_speed_rpm"));
+        let text = errs[0].to_string();
+        assert!(text.contains("mass_kg") && text.contains("-5") && text.contains("300"), "{text}");
+    }
+}

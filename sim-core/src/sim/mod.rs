@@ -1,0 +1,255 @@
+//! Steppers: kinematic (backward from the speed trace) and dynamic (forward, a driver PI
+//! controller works the pedals to follow the trace). Both call the same powertrain step.
+
+mod dynamic;
+mod kinematic;
+mod trace;
+
+pub use trace::Trace;
+
+use crate::analysis::energy_audit::EnergyAudit;
+use crate::architectures::conventional::{Conventional, StepResult};
+use crate::architectures::ArchId;
+use crate::cycles::Cycle;
+use crate::error::{Result, SimError};
+use crate::fuel::gasoline_litres;
+use crate::units::{mpg, mpg_to_l_per_100km};
+use crate::vehicle::VehicleDoc;
+use serde::{Deserialize, Serialize};
+
+/// Simulation method.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Method {
+    /// Backward from the speed trace (fast).
+    #[default]
+    Kinematic,
+    /// Forward with a driver model (as the paper's GT-Drive runs).
+    Dynamic,
+}
+
+impl std::str::FromStr for Method {
+    type Err = SimError;
+    fn from_str(s: &str) -> Result<Method> {
+        match s {
+            "kinematic" => Ok(Method::Kinematic),
+            "dynamic" => Ok(Method::Dynamic),
+            _ => Err(SimError::invalid("method", s, "kinematic | dynamic")),
+        }
+    }
+}
+
+impl Method {
+    /// Lowercase id.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Method::Kinematic => "kinematic",
+            Method::Dynamic => "dynamic",
+        }
+    }
+}
+
+/// Options of one run.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct SimOptions {
+    /// Kinematic or dynamic.
+    pub method: Method,
+    /// Keep the per-step trace.
+    pub record_trace: bool,
+    /// Cold start: `None` = only for FTP-75 (its bag 1 is a cold start), else forced.
+    pub cold_start: Option<bool>,
+}
+
+/// Fuel and distance of one phase (bag) of a cycle.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct PhaseSummary {
+    /// Phase name.
+    pub name: String,
+    /// Fuel, g.
+    pub fuel_g: f64,
+    /// Distance driven, km.
+    pub distance_km: f64,
+}
+
+/// Summary of one run.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct RunSummary {
+    /// Architecture.
+    pub arch: ArchId,
+    /// Cycle id.
+    pub cycle: String,
+    /// Method used.
+    pub method: Method,
+    /// Fuel used, g.
+    pub fuel_g: f64,
+    /// Fuel used, L.
+    pub fuel_l: f64,
+    /// Of which the cold-start penalty, g.
+    pub cold_start_extra_fuel_g: f64,
+    /// Distance driven, km.
+    pub distance_km: f64,
+    /// Fuel economy over the whole trace, not EPA-weighted or adjusted, mpg.
+    pub mpg_unadjusted: f64,
+    /// The same as L/100 km.
+    pub l_per_100km_unadjusted: f64,
+    /// Largest |achieved − target| speed, km/h.
+    pub trace_error_max_kph: f64,
+    /// RMS of achieved − target speed, km/h.
+    pub trace_error_rms_kph: f64,
+    /// Time with an unmet traction demand, s.
+    pub time_demand_unmet_s: f64,
+    /// Time with fuel cut off, s.
+    pub time_fuel_cut_s: f64,
+    /// Fuel and distance by phase (FTP-75 bags).
+    pub phases: Vec<PhaseSummary>,
+    /// Where the energy went.
+    pub energy_audit: EnergyAudit,
+}
+
+/// A run: its summary and, if asked for, its trace.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct RunResult {
+    /// Summary figures.
+    pub summary: RunSummary,
+    /// Per-step trace.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub trace: Option<Trace>,
+}
+
+/// Runs `cycle` with the vehicle `doc`.
+pub fn simulate(doc: &VehicleDoc, cycle: &Cycle, opts: &SimOptions) -> Result<RunResult> {
+    doc.validate()?;
+    if cycle.len() < 2 {
+        return Err(SimError::invalid("cycle", format!("{} samples", cycle.len()), "at least 2 samples"));
+    }
+    match doc.architecture {
+        ArchId::Conventional => {}
+        other => return Err(SimError::Unsupported { what: format!("simulation of architecture `{other}`") }),
+    }
+    let vehicle = Conventional::from_doc(doc);
+    let cold = opts.cold_start.unwrap_or(cycle.id == "ftp75");
+    let mut rec = Recorder::new(cycle, opts.record_trace);
+    match opts.method {
+        Method::Kinematic => kinematic::run(&vehicle, cycle, cold, &mut rec),
+        Method::Dynamic => dynamic::run(&vehicle, cycle, cold, &mut rec),
+    }
+    Ok(rec.finish(doc.architecture, cycle, opts.method))
+}
+
+/// Accumulates the summary (and optionally the trace) as a stepper runs.
+pub(crate) struct Recorder {
+    audit_j: EnergyAudit,
+    fuel_g: f64,
+    cold_g: f64,
+    distance_m: f64,
+    err_max: f64,
+    err_sq: f64,
+    err_n: usize,
+    unmet_s: f64,
+    cut_s: f64,
+    phase_bounds: Vec<(String, f64, f64)>,
+    phase_acc: Vec<(f64, f64)>,
+    trace: Option<Trace>,
+}
+
+impl Recorder {
+    fn new(cycle: &Cycle, record: bool) -> Recorder {
+        let t0 = cycle.time_s[0];
+        let phase_bounds = cycle
+            .phases
+            .iter()
+            .map(|p| (p.name.clone(), cycle.time_s[p.start_index] - t0, cycle.time_s[p.end_index] - t0))
+            .collect::<Vec<_>>();
+        Recorder {
+            audit_j: EnergyAudit::default(),
+            fuel_g: 0.0,
+            cold_g: 0.0,
+            distance_m: 0.0,
+            err_max: 0.0,
+            err_sq: 0.0,
+            err_n: 0,
+            unmet_s: 0.0,
+            cut_s: 0.0,
+            phase_acc: vec![(0.0, 0.0); phase_bounds.len()],
+            phase_bounds,
+            trace: if record { Some(Trace::with_capacity(cycle.len())) } else { None },
+        }
+    }
+
+    /// Records one step of length `dt` centred at `t_mid` (time since start).
+    #[inline]
+    #[allow(clippy::too_many_arguments)]
+    pub(crate) fn step(&mut self, t_mid: f64, dt: f64, target_mps: f64, speed_mps: f64, distance_m: f64, r: &StepResult) {
+        let a = &mut self.audit_j;
+        let en = &r.energy;
+        a.fuel_kj += en.fuel;
+        a.aero_kj += en.aero;
+        a.rolling_kj += en.rolling;
+        a.grade_kj += en.grade;
+        a.kinetic_change_kj += en.kinetic;
+        a.engine_loss_kj += en.engine_loss;
+        a.torque_converter_loss_kj += en.converter_loss;
+        a.transmission_loss_kj += en.transmission_loss;
+        a.final_drive_loss_kj += en.final_drive_loss;
+        a.brake_loss_kj += en.brake_loss;
+        a.accessory_kj += en.accessory;
+        let fuel = r.fuel_rate_g_per_s * dt;
+        self.fuel_g += fuel;
+        self.cold_g += r.cold_extra_g_per_s * dt;
+        self.distance_m += distance_m;
+        if r.shortfall_n > 1.0 {
+            self.unmet_s += dt;
+        }
+        if r.fuel_cut {
+            self.cut_s += dt;
+        }
+        for (i, (_, start, end)) in self.phase_bounds.iter().enumerate() {
+            if t_mid >= *start && t_mid < *end {
+                self.phase_acc[i].0 += fuel;
+                self.phase_acc[i].1 += distance_m;
+            }
+        }
+        if let Some(tr) = &mut self.trace {
+            tr.push(t_mid, target_mps, speed_mps, r);
+        }
+    }
+
+    /// Records the speed error at a cycle sample.
+    #[inline]
+    pub(crate) fn speed_error(&mut self, err_mps: f64) {
+        let e = err_mps.abs() * 3.6;
+        self.err_max = self.err_max.max(e);
+        self.err_sq += e * e;
+        self.err_n += 1;
+    }
+
+    fn finish(self, arch: ArchId, cycle: &Cycle, method: Method) -> RunResult {
+        let fuel_l = gasoline_litres(self.fuel_g);
+        let mpg_u = mpg(self.distance_m, fuel_l);
+        RunResult {
+            summary: RunSummary {
+                arch,
+                cycle: cycle.id.clone(),
+                method,
+                fuel_g: self.fuel_g,
+                fuel_l,
+                cold_start_extra_fuel_g: self.cold_g,
+                distance_km: self.distance_m / 1000.0,
+                mpg_unadjusted: mpg_u,
+                l_per_100km_unadjusted: mpg_to_l_per_100km(mpg_u),
+                trace_error_max_kph: self.err_max,
+                trace_error_rms_kph: if self.err_n > 0 { (self.err_sq / self.err_n as f64).sqrt() } else { 0.0 },
+                time_demand_unmet_s: self.unmet_s,
+                time_fuel_cut_s: self.cut_s,
+                phases: self
+                    .phase_bounds
+                    .iter()
+                    .zip(&self.phase_acc)
+                    .map(|((name, _, _), (f, d))| PhaseSummary { name: name.clone(), fuel_g: *f, distance_km: d / 1000.0 })
+                    .collect(),
+                energy_audit: EnergyAudit::from_joules(self.audit_j),
+            },
+            trace: self.trace,
+        }
+    }
+}
