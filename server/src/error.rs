@@ -1,0 +1,195 @@
+//! The API's one error type and its JSON body.
+//!
+//! Every failure a client can cause becomes `{"error": {"kind", "message", ...}}` with the field,
+//! value and allowed range where they are known, so the UI can show the message beside the
+//! input. Internal failures are logged and answered with a generic 500.
+
+use axum::extract::rejection::JsonRejection;
+use axum::http::StatusCode;
+use axum::response::{IntoResponse, Response};
+use axum::Json;
+use serde::Serialize;
+use sim_core::SimError;
+
+/// An error answered to an API client.
+#[derive(Debug)]
+pub enum ApiError {
+    /// An error from `sim-core`: invalid field, unparsable document, unknown id, unsupported.
+    Sim(SimError),
+    /// A vehicle override names a key the vehicle document does not have.
+    UnknownField {
+        /// Dotted path of the key, e.g. `engine.peak_power_kw`.
+        field: String,
+        /// The keys that exist at that level.
+        known: Vec<String>,
+    },
+    /// The request body is not JSON, or not the expected shape; status from the rejection.
+    Body {
+        /// HTTP status: 400 malformed, 413 too large, 415 wrong content type, 422 wrong shape.
+        status: StatusCode,
+        /// Short machine-readable kind, e.g. `malformed_json`.
+        kind: &'static str,
+        /// What was wrong.
+        message: String,
+    },
+    /// A failure that is not the client's fault (already logged when created).
+    Internal,
+}
+
+/// The `error` object of an error response.
+#[derive(Debug, Serialize, PartialEq)]
+pub struct ErrorBody {
+    /// Machine-readable kind: `invalid_field`, `parse`, `unknown_id`, `unsupported`,
+    /// `unknown_field`, `malformed_json`, `invalid_body`, `payload_too_large`,
+    /// `unsupported_media_type`, `internal`.
+    pub kind: String,
+    /// Dotted path of the offending field, when there is one.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub field: Option<String>,
+    /// The offending value (or id), as text.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub value: Option<String>,
+    /// The allowed range or set.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub allowed: Option<String>,
+    /// The known ids or keys, for `unknown_id` and `unknown_field`.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub known: Option<Vec<String>>,
+    /// Human-readable description.
+    pub message: String,
+}
+
+impl ApiError {
+    /// Logs an internal failure and returns the error answered for it.
+    pub fn internal(what: impl std::fmt::Display) -> ApiError {
+        eprintln!("hevlab: internal error: {what}");
+        ApiError::Internal
+    }
+
+    /// The HTTP status of this error.
+    pub fn status(&self) -> StatusCode {
+        match self {
+            ApiError::Sim(SimError::UnknownId { .. }) => StatusCode::NOT_FOUND,
+            ApiError::Sim(_) | ApiError::UnknownField { .. } => StatusCode::UNPROCESSABLE_ENTITY,
+            ApiError::Body { status, .. } => *status,
+            ApiError::Internal => StatusCode::INTERNAL_SERVER_ERROR,
+        }
+    }
+
+    /// The JSON `error` object of this error.
+    pub fn body(&self) -> ErrorBody {
+        let plain = |kind: &str, message: String| ErrorBody {
+            kind: kind.into(),
+            field: None,
+            value: None,
+            allowed: None,
+            known: None,
+            message,
+        };
+        match self {
+            ApiError::Sim(e) => {
+                let mut body = plain(sim_kind(e), e.to_string());
+                match e {
+                    SimError::InvalidField {
+                        field,
+                        value,
+                        allowed,
+                    } => {
+                        body.field = Some(field.clone());
+                        body.value = Some(value.clone());
+                        body.allowed = Some(allowed.clone());
+                    }
+                    SimError::UnknownId { id, known, .. } => {
+                        body.value = Some(id.clone());
+                        body.known = Some(known.clone());
+                    }
+                    _ => {}
+                }
+                body
+            }
+            ApiError::UnknownField { field, known } => ErrorBody {
+                field: Some(field.clone()),
+                known: Some(known.clone()),
+                ..plain(
+                    "unknown_field",
+                    format!(
+                        "unknown vehicle field `{field}` (known: {})",
+                        known.join(", ")
+                    ),
+                )
+            },
+            ApiError::Body { kind, message, .. } => plain(kind, message.clone()),
+            ApiError::Internal => plain("internal", "internal server error".into()),
+        }
+    }
+}
+
+fn sim_kind(e: &SimError) -> &'static str {
+    match e {
+        SimError::InvalidField { .. } => "invalid_field",
+        SimError::Parse { .. } => "parse",
+        SimError::UnknownId { .. } => "unknown_id",
+        SimError::Unsupported { .. } => "unsupported",
+    }
+}
+
+impl From<SimError> for ApiError {
+    fn from(e: SimError) -> Self {
+        ApiError::Sim(e)
+    }
+}
+
+impl From<JsonRejection> for ApiError {
+    fn from(rejection: JsonRejection) -> Self {
+        let kind = match &rejection {
+            JsonRejection::JsonSyntaxError(_) => "malformed_json",
+            JsonRejection::JsonDataError(_) => "invalid_body",
+            JsonRejection::MissingJsonContentType(_) => "unsupported_media_type",
+            _ if rejection.status() == StatusCode::PAYLOAD_TOO_LARGE => "payload_too_large",
+            _ => "invalid_body",
+        };
+        ApiError::Body {
+            status: rejection.status(),
+            kind,
+            message: rejection.body_text(),
+        }
+    }
+}
+
+#[derive(Serialize)]
+struct Envelope {
+    error: ErrorBody,
+}
+
+impl IntoResponse for ApiError {
+    fn into_response(self) -> Response {
+        (self.status(), Json(Envelope { error: self.body() })).into_response()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn invalid_field_is_422_with_field_value_and_range() {
+        let e = ApiError::from(SimError::invalid("mass_kg", -5.0, "300..=10000"));
+        assert_eq!(e.status(), StatusCode::UNPROCESSABLE_ENTITY);
+        let body = e.body();
+        assert_eq!(body.kind, "invalid_field");
+        assert_eq!(body.field.as_deref(), Some("mass_kg"));
+        assert_eq!(body.value.as_deref(), Some("-5"));
+        assert_eq!(body.allowed.as_deref(), Some("300..=10000"));
+    }
+
+    #[test]
+    fn unknown_id_is_404_and_lists_the_known_ids() {
+        let e = ApiError::from(SimError::UnknownId {
+            kind: "cycle".into(),
+            id: "x".into(),
+            known: vec!["ftp75".into()],
+        });
+        assert_eq!(e.status(), StatusCode::NOT_FOUND);
+        assert_eq!(e.body().known, Some(vec!["ftp75".to_string()]));
+    }
+}

@@ -1,0 +1,5 @@
+//! The `hevlab` binary; everything lives in the library so tests can reach it.
+
+fn main() -> std::process::ExitCode {
+    server::cli::main()
+}

@@ -1,0 +1,84 @@
+//! End to end: the real `hevlab serve` binary serves the web bundle; headless Chromium loads
+//! it, the wasm runs `sim-core` in the browser and the page shows the conventional vehicle's
+//! urban fuel economy.
+//!
+//! Needs what `cargo xtask test` builds first (the binary and `web/dist`) and Chromium; a
+//! missing piece fails the test with a message saying so. `HEVLAB_SKIP_BROWSER=1` skips it.
+
+use hevlab_tests::{
+    chromium, hevlab_bin, http_get, skip_browser, text_of_testid, web_dir, workspace_root, Server,
+};
+use std::time::Duration;
+
+const CHROMIUM_TIMEOUT: Duration = Duration::from_secs(90);
+
+#[test]
+fn home_page_shows_urban_mpg_computed_in_the_browser() {
+    if skip_browser() {
+        return;
+    }
+    let server = Server::start(&hevlab_bin(), &web_dir());
+    let url = format!("{}/", server.url);
+
+    // Virtual time lets the page load and run its wasm before the DOM is dumped.
+    let dom = chromium(
+        &url,
+        &["--virtual-time-budget=15000", "--dump-dom"],
+        CHROMIUM_TIMEOUT,
+    );
+    let urban = text_of_testid(&dom, "urban-mpg")
+        .unwrap_or_else(|| panic!("no data-testid=\"urban-mpg\" in the page; DOM:\n{dom}"));
+    let mpg: f64 = urban
+        .parse()
+        .unwrap_or_else(|_| panic!("urban-mpg holds `{urban}`, not a number"));
+    assert!(
+        (10.0..=60.0).contains(&mpg),
+        "urban mpg {mpg} is outside 10..=60"
+    );
+    assert!(
+        dom.contains("data-testid=\"arch\""),
+        "the architecture picker is missing"
+    );
+    assert!(
+        text_of_testid(&dom, "error").is_none(),
+        "the page shows an error:\n{dom}"
+    );
+
+    let artifacts = workspace_root().join("tests").join("artifacts");
+    std::fs::create_dir_all(&artifacts)
+        .unwrap_or_else(|e| panic!("cannot create {}: {e}", artifacts.display()));
+    let shot = artifacts.join("home.png");
+    let _ = std::fs::remove_file(&shot);
+    chromium(
+        &url,
+        &[
+            "--virtual-time-budget=15000",
+            "--window-size=1280,720",
+            &format!("--screenshot={}", shot.display()),
+        ],
+        CHROMIUM_TIMEOUT,
+    );
+    assert!(
+        shot.is_file(),
+        "chromium wrote no screenshot to {}",
+        shot.display()
+    );
+}
+
+#[test]
+fn the_bundle_is_served_with_wasm_content_type() {
+    if skip_browser() {
+        return;
+    }
+    let server = Server::start(&hevlab_bin(), &web_dir());
+    let wasm = http_get(&server.addr, "/web_bg.wasm").expect("GET /web_bg.wasm");
+    assert_eq!(wasm.status, 200);
+    assert_eq!(wasm.header("content-type"), Some("application/wasm"));
+    let page = http_get(&server.addr, "/").expect("GET /");
+    assert_eq!(page.status, 200);
+    assert!(
+        page.body.contains("./web.js"),
+        "index.html does not load web.js:\n{}",
+        page.body
+    );
+}

@@ -1,0 +1,123 @@
+//! The web bundle: `web` compiled to wasm, bound by `wasm-bindgen`, shrunk by `wasm-opt`, plus
+//! the static files, all in `web/dist`. Shared by `run` and `test`.
+
+use crate::steps::{cargo, output_of, Layout, Result, Steps};
+use crate::tools::{self, WASM_TARGET};
+use std::path::Path;
+use std::process::Command;
+
+/// Cargo profile of the bundle (defined in the root `Cargo.toml`: opt-level z, LTO, ...).
+const PROFILE: &str = "wasm-release";
+
+/// Builds `web/dist` from scratch. `wasm_bindgen` is the CLI matching `Cargo.lock`.
+pub fn build(steps: &mut Steps, layout: &Layout, wasm_bindgen: &Path) -> Result<()> {
+    let dist = layout.dist();
+    steps.step("web bundle: cargo build (wasm32, wasm-release)", |ctx| {
+        ctx.run(cargo().current_dir(&layout.root).args([
+            "build",
+            "--profile",
+            PROFILE,
+            "--target",
+            WASM_TARGET,
+            "-p",
+            "web",
+        ]))
+    })?;
+    steps.step("web bundle: wasm-bindgen", |ctx| {
+        if dist.exists() {
+            std::fs::remove_dir_all(&dist)
+                .map_err(|e| ctx.fail(format!("cannot clear {}: {e}", dist.display())))?;
+        }
+        let wasm = layout
+            .target
+            .join(WASM_TARGET)
+            .join(PROFILE)
+            .join("web.wasm");
+        ctx.run(
+            Command::new(wasm_bindgen)
+                .args([
+                    "--target",
+                    "web",
+                    "--no-typescript",
+                    "--out-name",
+                    "web",
+                    "--out-dir",
+                ])
+                .arg(&dist)
+                .arg(&wasm),
+        )
+    })?;
+    steps.step("web bundle: wasm-opt -Oz (npm binaryen)", |ctx| {
+        let Some(wasm_opt) = tools::ensure_wasm_opt(ctx, layout) else {
+            return Ok(());
+        };
+        let wasm = dist.join("web_bg.wasm");
+        let optimized = dist.join("web_bg.opt.wasm");
+        // The features rustc enables by default for wasm32-unknown-unknown; wasm-opt must
+        // accept them in its input.
+        ctx.run(
+            Command::new(&wasm_opt)
+                .arg("-Oz")
+                .args([
+                    "--enable-bulk-memory",
+                    "--enable-nontrapping-float-to-int",
+                    "--enable-sign-ext",
+                    "--enable-mutable-globals",
+                    "--enable-reference-types",
+                    "--enable-multivalue",
+                ])
+                .arg(&wasm)
+                .arg("-o")
+                .arg(&optimized),
+        )?;
+        std::fs::rename(&optimized, &wasm)
+            .map_err(|e| ctx.fail(format!("cannot replace {}: {e}", wasm.display())))
+    })?;
+    steps.step("web bundle: static files", |ctx| {
+        let web = layout.root.join("web");
+        let entries = std::fs::read_dir(&web)
+            .map_err(|e| ctx.fail(format!("cannot list {}: {e}", web.display())))?;
+        for entry in entries.flatten() {
+            let path = entry.path();
+            let is_static = matches!(
+                path.extension().and_then(|e| e.to_str()),
+                Some("html" | "css")
+            );
+            if is_static && path.is_file() {
+                let to = dist.join(entry.file_name());
+                std::fs::copy(&path, &to)
+                    .map_err(|e| ctx.fail(format!("cannot copy {}: {e}", path.display())))?;
+            }
+        }
+        if !dist.join("index.html").is_file() {
+            return Err(ctx.fail("web/index.html is missing"));
+        }
+        report_size(&dist.join("web_bg.wasm"));
+        Ok(())
+    })
+}
+
+/// Prints the wasm size, raw and gzipped (when `gzip` is available).
+fn report_size(wasm: &Path) {
+    let raw = std::fs::metadata(wasm).map(|m| m.len()).unwrap_or(0);
+    let gzipped = output_of(
+        Command::new("sh")
+            .arg("-c")
+            .arg("gzip -9 -c \"$0\" | wc -c")
+            .arg(wasm),
+    )
+    .and_then(|n| n.parse::<u64>().ok());
+    match gzipped {
+        Some(gz) => println!(
+            "bundle: {} is {:.1} KB ({:.1} KB gzipped)",
+            wasm.display(),
+            kb(raw),
+            kb(gz)
+        ),
+        None => println!("bundle: {} is {:.1} KB", wasm.display(), kb(raw)),
+    }
+}
+
+fn kb(bytes: u64) -> f64 {
+    bytes as f64 / 1024.0
+}

@@ -1,0 +1,139 @@
+//! The xtask commands: `run`, `test` and `bundle`.
+
+use crate::bundle;
+use crate::steps::{cargo, Layout, Result, Steps};
+use crate::tools::{self, WASM_TARGET};
+use std::process::Command;
+
+/// `cargo xtask run`: build the bundle and a release server, then serve until interrupted.
+pub fn run(addr: &str) -> Result<()> {
+    let layout = Layout::discover();
+    let mut steps = Steps::default();
+    let built = build_app(&mut steps, &layout);
+    steps.print_summary("run");
+    built?;
+    let bin = layout.hevlab_bin("release");
+    println!("\nstarting hevlab at http://{addr}/  (Ctrl-C stops it)");
+    steps.step("hevlab serve", |ctx| {
+        ctx.run(
+            Command::new(&bin)
+                .current_dir(&layout.root)
+                .args([
+                    "serve",
+                    "--addr",
+                    addr,
+                    "--data-dir",
+                    ".hevlab-data",
+                    "--web-dir",
+                ])
+                .arg(layout.dist()),
+        )
+    })
+}
+
+fn build_app(steps: &mut Steps, layout: &Layout) -> Result<()> {
+    steps.step("install: wasm32 target", tools::ensure_wasm_target)?;
+    let wasm_bindgen = steps.step("install: wasm-bindgen CLI", |ctx| {
+        tools::ensure_wasm_bindgen(ctx, layout)
+    })?;
+    bundle::build(steps, layout, &wasm_bindgen)?;
+    steps.step("cargo build --release -p server", |ctx| {
+        ctx.run(
+            cargo()
+                .current_dir(&layout.root)
+                .args(["build", "--release", "-p", "server"]),
+        )
+    })
+}
+
+/// `cargo xtask bundle`: only (re)build `web/dist`.
+pub fn bundle_only() -> Result<()> {
+    let layout = Layout::discover();
+    let mut steps = Steps::default();
+    let result = (|| {
+        steps.step("install: wasm32 target", tools::ensure_wasm_target)?;
+        let wasm_bindgen = steps.step("install: wasm-bindgen CLI", |ctx| {
+            tools::ensure_wasm_bindgen(ctx, &layout)
+        })?;
+        bundle::build(&mut steps, &layout, &wasm_bindgen)
+    })();
+    steps.print_summary("bundle");
+    result
+}
+
+/// `cargo xtask test`: every check and test, in order, stopping at the first failure.
+pub fn test() -> Result<()> {
+    let layout = Layout::discover();
+    let mut steps = Steps::default();
+    let result = test_steps(&mut steps, &layout);
+    steps.print_summary("test");
+    match &result {
+        Ok(()) => println!("\nxtask test: PASSED (fmt, clippy, wasm check, bundle, unit/HTTP/CLI tests, browser test)"),
+        Err(failure) => println!("\nxtask test: FAILED at `{}`", failure.step),
+    }
+    result
+}
+
+fn test_steps(steps: &mut Steps, layout: &Layout) -> Result<()> {
+    let root = &layout.root;
+    steps.step("install: wasm32 target", tools::ensure_wasm_target)?;
+    let wasm_bindgen = steps.step("install: wasm-bindgen CLI", |ctx| {
+        tools::ensure_wasm_bindgen(ctx, layout)
+    })?;
+    steps.step("install: Chromium", tools::ensure_chromium)?;
+    steps.step("cargo fmt --check", |ctx| {
+        ctx.run(cargo().current_dir(root).args(["fmt", "--all", "--check"]))
+    })?;
+    steps.step("cargo clippy (native)", |ctx| {
+        ctx.run(cargo().current_dir(root).args([
+            "clippy",
+            "--workspace",
+            "--all-targets",
+            "--",
+            "-D",
+            "warnings",
+        ]))
+    })?;
+    steps.step("cargo clippy (web, wasm32)", |ctx| {
+        ctx.run(cargo().current_dir(root).args([
+            "clippy",
+            "-p",
+            "web",
+            "--target",
+            WASM_TARGET,
+            "--",
+            "-D",
+            "warnings",
+        ]))
+    })?;
+    steps.step("wasm check: sim-core for wasm32", |ctx| {
+        ctx.run(cargo().current_dir(root).args([
+            "build",
+            "-p",
+            "sim-core",
+            "--target",
+            WASM_TARGET,
+        ]))
+    })?;
+    bundle::build(steps, layout, &wasm_bindgen)?;
+    // The browser test (another package) runs this binary; build it before any test runs.
+    steps.step("cargo build -p server", |ctx| {
+        ctx.run(cargo().current_dir(root).args(["build", "-p", "server"]))
+    })?;
+    let test_env = |cmd: &mut Command| {
+        cmd.current_dir(root)
+            .env("HEVLAB_BIN", layout.hevlab_bin("debug"))
+            .env("HEVLAB_WEB_DIR", layout.dist())
+            .env_remove("HEVLAB_SKIP_BROWSER");
+    };
+    steps.step("cargo test (unit, HTTP, CLI)", |ctx| {
+        let mut cmd = cargo();
+        test_env(&mut cmd);
+        ctx.run(cmd.args(["test", "--workspace", "--exclude", "hevlab-tests"]))
+    })?;
+    steps.step("browser end-to-end test (Chromium)", |ctx| {
+        let mut cmd = cargo();
+        test_env(&mut cmd);
+        ctx.run(cmd.args(["test", "-p", "hevlab-tests"]))
+    })
+}
