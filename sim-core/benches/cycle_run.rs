@@ -10,9 +10,17 @@ fn bench(c: &mut Criterion) {
     let doc = conventional();
     let ftp = Cycle::builtin("ftp75").expect("ftp75");
     for method in [Method::Kinematic, Method::Dynamic] {
-        let opts = SimOptions { method, ..Default::default() };
+        let opts = SimOptions {
+            method,
+            ..Default::default()
+        };
         c.bench_function(&format!("conventional ftp75 {}", method.as_str()), |b| {
-            b.iter(|| simulate(black_box(&doc), black_box(&ftp), &opts).expect("run").summary.fuel_g)
+            b.iter(|| {
+                simulate(black_box(&doc), black_box(&ftp), &opts)
+                    .expect("run")
+                    .summary
+                    .fuel_g
+            })
         });
     }
 }

@@ -48,8 +48,16 @@ pub enum SimError {
 
 impl SimError {
     /// Shorthand for [`SimError::InvalidField`].
-    pub fn invalid(field: impl Into<String>, value: impl fmt::Display, allowed: impl Into<String>) -> Self {
-        SimError::InvalidField { field: field.into(), value: value.to_string(), allowed: allowed.into() }
+    pub fn invalid(
+        field: impl Into<String>,
+        value: impl fmt::Display,
+        allowed: impl Into<String>,
+    ) -> Self {
+        SimError::InvalidField {
+            field: field.into(),
+            value: value.to_string(),
+            allowed: allowed.into(),
+        }
     }
 
     /// The field path this error refers to, if it refers to one.
@@ -64,13 +72,28 @@ impl SimError {
 impl fmt::Display for SimError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {
-            SimError::InvalidField { field, value, allowed } => {
-                write!(f, "invalid value for `{field}`: {value} (allowed: {allowed})")
+            SimError::InvalidField {
+                field,
+                value,
+                allowed,
+            } => {
+                write!(
+                    f,
+                    "invalid value for `{field}`: {value} (allowed: {allowed})"
+                )
             }
-            SimError::Parse { what, line: Some(line), message } => {
+            SimError::Parse {
+                what,
+                line: Some(line),
+                message,
+            } => {
                 write!(f, "cannot parse {what}: line {line}: {message}")
             }
-            SimError::Parse { what, line: None, message } => write!(f, "cannot parse {what}: {message}"),
+            SimError::Parse {
+                what,
+                line: None,
+                message,
+            } => write!(f, "cannot parse {what}: {message}"),
             SimError::UnknownId { kind, id, known } => {
                 write!(f, "unknown {kind} `{id}` (known: {})", known.join(", "))
             }

@@ -64,7 +64,15 @@ impl Grid2 {
     /// Builds a grid from its origin, spacing, sizes and row-major values.
     pub fn new(x0: f64, dx: f64, nx: usize, y0: f64, dy: f64, ny: usize, z: Vec<f64>) -> Grid2 {
         debug_assert!(z.len() == nx * ny && nx >= 2 && ny >= 2 && dx > 0.0 && dy > 0.0);
-        Grid2 { x0, dx, nx, y0, dy, ny, z }
+        Grid2 {
+            x0,
+            dx,
+            nx,
+            y0,
+            dy,
+            ny,
+            z,
+        }
     }
 
     /// Bilinear value at (`x`, `y`), clamped to the grid.

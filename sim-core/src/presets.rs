@@ -6,7 +6,9 @@
 
 use crate::architectures::ArchId;
 use crate::error::{Result, SimError};
-use crate::vehicle::{ColdStartDoc, CvtDoc, EngineDoc, FinalDriveDoc, TorqueConverterDoc, VehicleDoc};
+use crate::vehicle::{
+    ColdStartDoc, CvtDoc, EngineDoc, FinalDriveDoc, TorqueConverterDoc, VehicleDoc,
+};
 
 /// The paper's conventional base vehicle: 1588 kg FWD compact SUV, 2.2 L I4, CVT, 4.98 final drive.
 pub fn conventional() -> VehicleDoc {
@@ -19,8 +21,8 @@ pub fn conventional() -> VehicleDoc {
         drag_coefficient: 0.397,
         air_density_kg_per_m3: 1.2555,
         // Radial passenger-car tires on asphalt: 0.008-0.012 (Wong, Theory of Ground Vehicles,
-        // 4th ed., sec. 1.2.2); the brief allows 0.008-0.011.
-        rolling_resistance_coefficient: 0.009,
+        // 4th ed., sec. 1.2.2); the brief allows 0.008-0.011. Calibrated: 0.0085.
+        rolling_resistance_coefficient: 0.0085,
         // 235/65R16, the tire of the 2002-07 FWD 2.2 L/CVT Saturn VUE that matches the paper's
         // vehicle: unloaded radius 0.356 m; rolling radius about 0.97 of it (Gillespie,
         // Fundamentals of Vehicle Dynamics, ch. 2) = 0.345 m.
@@ -49,10 +51,10 @@ pub fn conventional() -> VehicleDoc {
         engine: EngineDoc {
             // Saturn 1.9 L DOHC I4 map (ADVISOR FC_SI95), scaled; see components::engine.
             base_map: "FC_SI95".into(),
-            displacement_l: 2.2, // paper
-            peak_power_w: 102_000.0, // paper
-            peak_power_speed_rpm: 5200.0, // paper
-            peak_torque_nm: 198.0, // paper
+            displacement_l: 2.2,           // paper
+            peak_power_w: 102_000.0,       // paper
+            peak_power_speed_rpm: 5200.0,  // paper
+            peak_torque_nm: 198.0,         // paper
             peak_torque_speed_rpm: 4400.0, // paper
             // GM Ecotec 2.2 L (L61) warm idle in drive: 700-800 rpm (GM service data).
             idle_speed_rpm: 750.0,
@@ -78,11 +80,13 @@ pub fn conventional() -> VehicleDoc {
             schedule_floor_rise_rpm_per_kw: 40.0,
             // Hydraulic pump and spin losses of a push-belt CVT: 1-2 kW at high line pressure,
             // a few hundred W at light load (Srivastava & Haque 2009; Bosch push-belt data).
-            spin_loss_torque_nm: 2.5,
-            spin_loss_torque_nm_per_krpm: 1.0,
+            // Calibrated: 5.5 N·m + 0.5 N·m/krpm = 0.6 kW at 1500 rpm, 2.2 kW at 5200 rpm.
+            spin_loss_torque_nm: 5.5,
+            spin_loss_torque_nm_per_krpm: 0.5,
             // Variator (belt) loss: 3-6 % of transmitted power at medium/high load
-            // (Srivastava & Haque 2009, sec. 4).
-            belt_loss_fraction: 0.04,
+            // (Srivastava & Haque 2009, sec. 4). With the spin loss this gives 92.8 % at rated
+            // power and about 73 % at 25 N·m / 1340 rpm (see the CVT tests).
+            belt_loss_fraction: 0.03,
         },
         torque_converter: Some(TorqueConverterDoc {
             // 150 rpm/sqrt(N·m) = 175 rpm/sqrt(lbf·ft): stall near 2100 rpm at full torque,
@@ -91,14 +95,16 @@ pub fn conventional() -> VehicleDoc {
             // Single-stage three-element converters: stall torque ratio 1.8-2.5 (Kotwicki 1982).
             stall_torque_ratio: 2.0,
             coupling_speed_ratio: 0.85,
-            // CVT converters lock early, around 15-25 km/h, to cut slip losses.
-            lockup_speed_kph: 20.0,
+            // CVT converters lock early to cut slip losses, from about 20 to 40 km/h depending on
+            // calibration and pedal (Jatco / Aisin CVT descriptions); calibrated: 38 km/h.
+            lockup_speed_kph: 38.0,
         }),
         cold_start: ColdStartDoc {
-            // Gasoline light-duty vehicles use 7-12 % more fuel in FTP bag 1 (cold) than in
-            // bag 3 (hot) on the same speed trace (ANL Downloadable Dynamometer Database);
-            // calibrated to that band, see analysis::fuel_economy.
-            initial_fuel_penalty_fraction: 0.35,
+            // Port-injected gasoline cars use roughly 8-15 % more fuel in FTP bag 1 (cold) than
+            // in bag 3 (hot) on the same trace (ANL Downloadable Dynamometer Database test
+            // summaries); calibrated to 13 % (bag 1 over bag 3, g/km), which raises the
+            // weighted FTP consumption by 2.6 %.
+            initial_fuel_penalty_fraction: 0.4,
             warm_up_time_constant_s: 180.0,
         },
     }
@@ -108,7 +114,9 @@ pub fn conventional() -> VehicleDoc {
 pub fn preset(arch: ArchId) -> Result<VehicleDoc> {
     match arch {
         ArchId::Conventional => Ok(conventional()),
-        other => Err(SimError::Unsupported { what: format!("architecture `{other}` (hybrid models are not built yet)") }),
+        other => Err(SimError::Unsupported {
+            what: format!("architecture `{other}` (hybrid models are not built yet)"),
+        }),
     }
 }
 
@@ -128,7 +136,9 @@ mod tests {
     fn unknown_key_is_rejected_with_its_name() {
         let mut v: serde_json::Value = serde_json::from_str(&conventional().to_json()).unwrap();
         v["mass_lb"] = serde_json::json!(3500);
-        let err = VehicleDoc::from_json(&v.to_string()).unwrap_err().to_string();
+        let err = VehicleDoc::from_json(&v.to_string())
+            .unwrap_err()
+            .to_string();
         assert!(err.contains("mass_lb"), "{err}");
     }
 
@@ -141,6 +151,9 @@ mod tests {
         assert_eq!(errs.len(), 2, "{errs:?}");
         assert_eq!(errs[1].field(), Some("engine.idle_speed_rpm"));
         let text = errs[0].to_string();
-        assert!(text.contains("mass_kg") && text.contains("-5") && text.contains("300"), "{text}");
+        assert!(
+            text.contains("mass_kg") && text.contains("-5") && text.contains("300"),
+            "{text}"
+        );
     }
 }

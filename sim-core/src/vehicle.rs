@@ -174,55 +174,195 @@ impl VehicleDoc {
         check(c, "mass_kg", self.mass_kg, 300.0, 10000.0);
         check(c, "frontal_area_m2", self.frontal_area_m2, 0.5, 10.0);
         check(c, "drag_coefficient", self.drag_coefficient, 0.1, 1.5);
-        check(c, "air_density_kg_per_m3", self.air_density_kg_per_m3, 0.5, 1.5);
-        check(c, "rolling_resistance_coefficient", self.rolling_resistance_coefficient, 0.003, 0.05);
-        check(c, "tire_rolling_radius_m", self.tire_rolling_radius_m, 0.15, 0.6);
+        check(
+            c,
+            "air_density_kg_per_m3",
+            self.air_density_kg_per_m3,
+            0.5,
+            1.5,
+        );
+        check(
+            c,
+            "rolling_resistance_coefficient",
+            self.rolling_resistance_coefficient,
+            0.003,
+            0.05,
+        );
+        check(
+            c,
+            "tire_rolling_radius_m",
+            self.tire_rolling_radius_m,
+            0.15,
+            0.6,
+        );
         check(c, "tire_road_friction", self.tire_road_friction, 0.1, 1.5);
         check(c, "wheelbase_m", self.wheelbase_m, 1.5, 5.0);
         check(c, "cg_height_m", self.cg_height_m, 0.2, 1.5);
-        check(c, "front_weight_fraction", self.front_weight_fraction, 0.3, 0.8);
-        check(c, "wheels_inertia_kg_m2", self.wheels_inertia_kg_m2, 0.0, 20.0);
+        check(
+            c,
+            "front_weight_fraction",
+            self.front_weight_fraction,
+            0.3,
+            0.8,
+        );
+        check(
+            c,
+            "wheels_inertia_kg_m2",
+            self.wheels_inertia_kg_m2,
+            0.0,
+            20.0,
+        );
         check(c, "accessory_power_w", self.accessory_power_w, 0.0, 5000.0);
         check(c, "final_drive.ratio", self.final_drive.ratio, 1.0, 10.0);
-        check(c, "final_drive.efficiency", self.final_drive.efficiency, 0.8, 1.0);
+        check(
+            c,
+            "final_drive.efficiency",
+            self.final_drive.efficiency,
+            0.8,
+            1.0,
+        );
         let en = &self.engine;
         if en.base_map != "FC_SI95" {
-            c.push(SimError::invalid("engine.base_map", &en.base_map, "FC_SI95"));
+            c.push(SimError::invalid(
+                "engine.base_map",
+                &en.base_map,
+                "FC_SI95",
+            ));
         }
         check(c, "engine.displacement_l", en.displacement_l, 0.5, 8.0);
         check(c, "engine.peak_power_w", en.peak_power_w, 10e3, 400e3);
         check(c, "engine.peak_torque_nm", en.peak_torque_nm, 30.0, 800.0);
-        check(c, "engine.peak_torque_speed_rpm", en.peak_torque_speed_rpm, 1000.0, 7000.0);
-        check(c, "engine.peak_power_speed_rpm", en.peak_power_speed_rpm, en.peak_torque_speed_rpm + 100.0, 8000.0);
+        check(
+            c,
+            "engine.peak_torque_speed_rpm",
+            en.peak_torque_speed_rpm,
+            1000.0,
+            7000.0,
+        );
+        check(
+            c,
+            "engine.peak_power_speed_rpm",
+            en.peak_power_speed_rpm,
+            en.peak_torque_speed_rpm + 100.0,
+            8000.0,
+        );
         check(c, "engine.idle_speed_rpm", en.idle_speed_rpm, 400.0, 1500.0);
-        check(c, "engine.max_speed_rpm", en.max_speed_rpm, en.peak_power_speed_rpm, 9000.0);
+        check(
+            c,
+            "engine.max_speed_rpm",
+            en.max_speed_rpm,
+            en.peak_power_speed_rpm,
+            9000.0,
+        );
         check(c, "engine.inertia_kg_m2", en.inertia_kg_m2, 0.0, 2.0);
-        check(c, "engine.torque_build_up_time_s", en.torque_build_up_time_s, 0.0, 3.0);
-        check(c, "engine.fuel_cut_off_min_speed_rpm", en.fuel_cut_off_min_speed_rpm, en.idle_speed_rpm, 3000.0);
-        let t_peak_power = en.peak_power_w / crate::units::rpm_to_rad_per_s(en.peak_power_speed_rpm);
+        check(
+            c,
+            "engine.torque_build_up_time_s",
+            en.torque_build_up_time_s,
+            0.0,
+            3.0,
+        );
+        check(
+            c,
+            "engine.fuel_cut_off_min_speed_rpm",
+            en.fuel_cut_off_min_speed_rpm,
+            en.idle_speed_rpm,
+            3000.0,
+        );
+        let t_peak_power =
+            en.peak_power_w / crate::units::rpm_to_rad_per_s(en.peak_power_speed_rpm);
         if t_peak_power > en.peak_torque_nm {
             c.push(SimError::invalid(
                 "engine.peak_power_w",
                 en.peak_power_w,
-                format!("at most peak_torque_nm x peak_power_speed = {:.0} W", en.peak_torque_nm * crate::units::rpm_to_rad_per_s(en.peak_power_speed_rpm)),
+                format!(
+                    "at most peak_torque_nm x peak_power_speed = {:.0} W",
+                    en.peak_torque_nm * crate::units::rpm_to_rad_per_s(en.peak_power_speed_rpm)
+                ),
             ));
         }
         let cv = &self.cvt;
         check(c, "cvt.min_ratio", cv.min_ratio, 0.2, 2.0);
-        check(c, "cvt.max_ratio", cv.max_ratio, cv.min_ratio.max(0.2) + 0.01, 6.0);
-        check(c, "cvt.schedule_floor_rpm", cv.schedule_floor_rpm, en.idle_speed_rpm, en.peak_power_speed_rpm);
-        check(c, "cvt.schedule_floor_rise_rpm_per_kw", cv.schedule_floor_rise_rpm_per_kw, 0.0, 500.0);
-        check(c, "cvt.spin_loss_torque_nm", cv.spin_loss_torque_nm, 0.0, 30.0);
-        check(c, "cvt.spin_loss_torque_nm_per_krpm", cv.spin_loss_torque_nm_per_krpm, 0.0, 10.0);
+        check(
+            c,
+            "cvt.max_ratio",
+            cv.max_ratio,
+            cv.min_ratio.max(0.2) + 0.01,
+            6.0,
+        );
+        check(
+            c,
+            "cvt.schedule_floor_rpm",
+            cv.schedule_floor_rpm,
+            en.idle_speed_rpm,
+            en.peak_power_speed_rpm,
+        );
+        check(
+            c,
+            "cvt.schedule_floor_rise_rpm_per_kw",
+            cv.schedule_floor_rise_rpm_per_kw,
+            0.0,
+            500.0,
+        );
+        check(
+            c,
+            "cvt.spin_loss_torque_nm",
+            cv.spin_loss_torque_nm,
+            0.0,
+            30.0,
+        );
+        check(
+            c,
+            "cvt.spin_loss_torque_nm_per_krpm",
+            cv.spin_loss_torque_nm_per_krpm,
+            0.0,
+            10.0,
+        );
         check(c, "cvt.belt_loss_fraction", cv.belt_loss_fraction, 0.0, 0.3);
         if let Some(tc) = &self.torque_converter {
-            check(c, "torque_converter.stall_k_factor_rpm_per_sqrt_nm", tc.stall_k_factor_rpm_per_sqrt_nm, 50.0, 400.0);
-            check(c, "torque_converter.stall_torque_ratio", tc.stall_torque_ratio, 1.0, 3.5);
-            check(c, "torque_converter.coupling_speed_ratio", tc.coupling_speed_ratio, 0.5, 0.95);
-            check(c, "torque_converter.lockup_speed_kph", tc.lockup_speed_kph, 0.0, 120.0);
+            check(
+                c,
+                "torque_converter.stall_k_factor_rpm_per_sqrt_nm",
+                tc.stall_k_factor_rpm_per_sqrt_nm,
+                50.0,
+                400.0,
+            );
+            check(
+                c,
+                "torque_converter.stall_torque_ratio",
+                tc.stall_torque_ratio,
+                1.0,
+                3.5,
+            );
+            check(
+                c,
+                "torque_converter.coupling_speed_ratio",
+                tc.coupling_speed_ratio,
+                0.5,
+                0.95,
+            );
+            check(
+                c,
+                "torque_converter.lockup_speed_kph",
+                tc.lockup_speed_kph,
+                0.0,
+                120.0,
+            );
         }
-        check(c, "cold_start.initial_fuel_penalty_fraction", self.cold_start.initial_fuel_penalty_fraction, 0.0, 2.0);
-        check(c, "cold_start.warm_up_time_constant_s", self.cold_start.warm_up_time_constant_s, 1.0, 2000.0);
+        check(
+            c,
+            "cold_start.initial_fuel_penalty_fraction",
+            self.cold_start.initial_fuel_penalty_fraction,
+            0.0,
+            2.0,
+        );
+        check(
+            c,
+            "cold_start.warm_up_time_constant_s",
+            self.cold_start.warm_up_time_constant_s,
+            1.0,
+            2000.0,
+        );
         e
     }
 }

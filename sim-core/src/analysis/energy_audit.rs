@@ -64,7 +64,11 @@ impl EnergyAudit {
     pub fn close(mut self) -> EnergyAudit {
         let sources = self.fuel_kj + self.battery_kj;
         self.residual_kj = sources - self.sinks_kj();
-        self.residual_pct = if sources.abs() > 1e-9 { 100.0 * self.residual_kj / sources } else { 0.0 };
+        self.residual_pct = if sources.abs() > 1e-9 {
+            100.0 * self.residual_kj / sources
+        } else {
+            0.0
+        };
         self
     }
 

@@ -106,16 +106,33 @@ fn economy(run: RunSummary, unadjusted: f64, factor: f64, cold_pct: f64) -> Cycl
 
 /// Computes urban, highway and composite fuel economy.
 pub fn fuel_economy(doc: &VehicleDoc, method: Method) -> Result<FuelEconomyReport> {
-    let opts = SimOptions { method, record_trace: false, cold_start: None };
+    let opts = SimOptions {
+        method,
+        record_trace: false,
+        cold_start: None,
+    };
     let ftp = simulate(doc, &Cycle::builtin("ftp75")?, &opts)?.summary;
     let hwy = simulate(doc, &Cycle::builtin("hwfet")?, &opts)?.summary;
     if ftp.phases.len() != 3 {
-        return Err(SimError::Unsupported { what: "FTP-75 without three bags".into() });
+        return Err(SimError::Unsupported {
+            what: "FTP-75 without three bags".into(),
+        });
     }
-    let fuels = [ftp.phases[0].fuel_g, ftp.phases[1].fuel_g, ftp.phases[2].fuel_g];
-    let dists = [ftp.phases[0].distance_km, ftp.phases[1].distance_km, ftp.phases[2].distance_km];
+    let fuels = [
+        ftp.phases[0].fuel_g,
+        ftp.phases[1].fuel_g,
+        ftp.phases[2].fuel_g,
+    ];
+    let dists = [
+        ftp.phases[0].distance_km,
+        ftp.phases[1].distance_km,
+        ftp.phases[2].distance_km,
+    ];
     let urban_u = ftp_weighted_mpg(fuels, dists);
-    let warm_u = ftp_weighted_mpg([fuels[0] - ftp.cold_start_extra_fuel_g, fuels[1], fuels[2]], dists);
+    let warm_u = ftp_weighted_mpg(
+        [fuels[0] - ftp.cold_start_extra_fuel_g, fuels[1], fuels[2]],
+        dists,
+    );
     let cold_pct = 100.0 * (warm_u / urban_u - 1.0);
     let hwy_u = hwy.mpg_unadjusted;
     let urban = economy(ftp, urban_u, URBAN_ADJUSTMENT, cold_pct);
@@ -124,7 +141,10 @@ pub fn fuel_economy(doc: &VehicleDoc, method: Method) -> Result<FuelEconomyRepor
     Ok(FuelEconomyReport {
         arch: doc.architecture,
         method,
-        composite: Composite { mpg: comp, l_per_100km: mpg_to_l_per_100km(comp) },
+        composite: Composite {
+            mpg: comp,
+            l_per_100km: mpg_to_l_per_100km(comp),
+        },
         urban,
         highway,
     })

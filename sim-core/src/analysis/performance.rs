@@ -3,23 +3,20 @@
 //! engine at rated-power speed, and the front-axle traction limit with weight transfer.
 //!
 //! - Launch: from rest, idle, throttle step at t = 0: peak acceleration and its time, times to
-//!   48 and 96 km/h.
-//! - Passing: steady 80.5 km/h on the part-load schedule, throttle step; the CVT kicks down with
-//!   the engine speed rising at most [`KICKDOWN_RATE_RPM_PER_S`]: time to 128.7 km/h.
+//!   48 and 96 km/h, and the split time from 80.5 to 128.7 km/h of the same run (the paper's
+//!   nomenclature equates that figure with a quarter-mile-type acceleration, i.e. a split of
+//!   the full-pedal run rather than a kickdown from cruise).
 //! - Top speed and gradeability at 88.5 km/h: steady state, best ratio at full load.
 
 use crate::architectures::conventional::Conventional;
 use crate::architectures::ArchId;
 use crate::error::{Result, SimError};
-use crate::units::{kph_to_mps, mps_to_kph, rpm_to_rad_per_s};
+use crate::units::{kph_to_mps, mps_to_kph};
 use crate::vehicle::VehicleDoc;
 use serde::Serialize;
 
 /// Integration step of the full-pedal runs, s.
 pub const DT_S: f64 = 0.005;
-/// Fastest engine-speed rise during a CVT kickdown, rpm/s: production push-belt CVTs take
-/// about one second from cruise to rated speed (Srivastava & Haque 2009, sec. 5).
-pub const KICKDOWN_RATE_RPM_PER_S: f64 = 3000.0;
 /// Converter lock-up during a full-pedal launch: at this speed ratio.
 pub const WOT_LOCKUP_SPEED_RATIO: f64 = 0.9;
 
@@ -48,7 +45,9 @@ pub struct PerformanceReport {
 pub fn performance(doc: &VehicleDoc) -> Result<PerformanceReport> {
     doc.validate()?;
     if doc.architecture != ArchId::Conventional {
-        return Err(SimError::Unsupported { what: format!("performance of architecture `{}`", doc.architecture) });
+        return Err(SimError::Unsupported {
+            what: format!("performance of architecture `{}`", doc.architecture),
+        });
     }
     let veh = Conventional::from_doc(doc);
     let launch = launch(&veh);
@@ -59,7 +58,7 @@ pub fn performance(doc: &VehicleDoc) -> Result<PerformanceReport> {
         time_to_peak_accel_s: launch.time_to_peak,
         t_0_48_kph_s: launch.t48,
         t_0_96_kph_s: launch.t96,
-        t_80_129_kph_s: passing(&veh),
+        t_80_129_kph_s: launch.t129 - launch.t80,
         gradeability_pct_at_88_kph: gradeability_pct(&veh, kph_to_mps(88.5)),
     })
 }
@@ -73,7 +72,8 @@ pub fn max_wheel_force(veh: &Conventional, v: f64, grade: f64) -> f64 {
     let mut best: f64 = 0.0;
     let n = 200;
     for i in 0..=n {
-        let ratio = veh.cvt.min_ratio + (veh.cvt.max_ratio - veh.cvt.min_ratio) * i as f64 / n as f64;
+        let ratio =
+            veh.cvt.min_ratio + (veh.cvt.max_ratio - veh.cvt.min_ratio) * i as f64 / n as f64;
         let w = (ratio * w_out).max(e.idle_speed);
         if w > e.max_speed {
             continue;
@@ -127,6 +127,8 @@ struct Launch {
     time_to_peak: f64,
     t48: f64,
     t96: f64,
+    t80: f64,
+    t129: f64,
 }
 
 /// Full-pedal state: vehicle speed, engine speed, converter locked, throttle build-up.
@@ -138,18 +140,22 @@ struct WotState {
     accel: f64,
 }
 
-/// One full-pedal integration step. `target` is the engine speed the CVT aims for and
-/// `max_rise` limits its rise per step when locked (kickdown), rad/s.
-fn wot_step(veh: &Conventional, s: &mut WotState, target: f64, max_rise: f64) {
+/// One full-pedal integration step. `target` is the engine speed the CVT aims for, rad/s.
+fn wot_step(veh: &Conventional, s: &mut WotState, target: f64) {
     let e = &veh.engine;
     let c = &veh.chassis;
     let r = c.wheel_radius_m;
     let fd = veh.final_drive.ratio;
     let w_out = s.v / r * fd;
-    let build = if e.torque_build_up_time_s > 0.0 { 1.0 - (-s.t / e.torque_build_up_time_s).exp() } else { 1.0 };
+    let build = if e.torque_build_up_time_s > 0.0 {
+        1.0 - (-s.t / e.torque_build_up_time_s).exp()
+    } else {
+        1.0
+    };
     let road = c.road_load(s.v, 0.0).total_n();
     let m_eq = c.equivalent_mass_kg();
-    let drive = |w: f64| (build * e.max_torque(w)).max(0.0) - veh.cvt.spin_torque(w) - veh.accessory_w / w;
+    let drive =
+        |w: f64| (build * e.max_torque(w)).max(0.0) - veh.cvt.spin_torque(w) - veh.accessory_w / w;
     let (force, w_next);
     match (&veh.converter, s.locked) {
         (Some(tc), false) => {
@@ -158,18 +164,23 @@ fn wot_step(veh: &Conventional, s: &mut WotState, target: f64, max_rise: f64) {
             let p = tc.at_speeds(s.w_e, w_t);
             let t_avail = drive(s.w_e);
             // Engine speed is a state: its inertia absorbs the torque surplus over the pump.
-            w_next = (s.w_e + (t_avail - p.pump_torque) / e.inertia_kg_m2.max(1e-3) * DT_S).clamp(e.idle_speed, e.max_speed);
+            let mut w_new = (s.w_e + (t_avail - p.pump_torque) / e.inertia_kg_m2.max(1e-3) * DT_S)
+                .clamp(e.idle_speed, e.max_speed);
             let t_out = veh.cvt.variator_output_torque(p.turbine_torque, ratio);
             force = veh.final_drive.output_torque(t_out) / r;
             if s.w_e > 0.0 && w_t / s.w_e >= WOT_LOCKUP_SPEED_RATIO && s.v >= tc.lockup_speed_mps {
+                // The lock-up clutch slips the engine down to turbine speed; the slip energy is
+                // the clutch's, not the wheels'.
                 s.locked = true;
+                w_new = w_t.max(e.idle_speed);
             }
+            w_next = w_new;
         }
         _ => {
             // Locked (or clutch closed): engine speed set by the ratio, aiming at `target`.
-            let ratio_for = |w: f64| (w / w_out.max(1e-6)).clamp(veh.cvt.min_ratio, veh.cvt.max_ratio);
-            let aim = target.min(s.w_e + max_rise);
-            let ratio = ratio_for(aim);
+            let ratio_for =
+                |w: f64| (w / w_out.max(1e-6)).clamp(veh.cvt.min_ratio, veh.cvt.max_ratio);
+            let ratio = ratio_for(target);
             let w = (ratio * w_out).max(e.idle_speed);
             let p_j = e.inertia_kg_m2 * (w * w - s.w_e * s.w_e) / (2.0 * DT_S);
             let t_in = drive(w) - p_j / w;
@@ -188,46 +199,37 @@ fn wot_step(veh: &Conventional, s: &mut WotState, target: f64, max_rise: f64) {
 
 fn launch(veh: &Conventional) -> Launch {
     let target = veh.engine.peak_power_speed;
-    let mut s = WotState { v: 0.0, w_e: veh.engine.idle_speed, locked: veh.converter.is_none(), t: 0.0, accel: 0.0 };
+    let mut s = WotState {
+        v: 0.0,
+        w_e: veh.engine.idle_speed,
+        locked: veh.converter.is_none(),
+        t: 0.0,
+        accel: 0.0,
+    };
     let (mut peak, mut t_peak) = (0.0, 0.0);
-    let (mut t48, mut t96) = (f64::NAN, f64::NAN);
-    let (v48, v96) = (kph_to_mps(48.0), kph_to_mps(96.0));
-    while s.t < 60.0 && t96.is_nan() {
+    let marks = [48.0, 96.0, 80.5, 128.7].map(kph_to_mps);
+    let mut times = [f64::NAN; 4];
+    while s.t < 90.0 && times.iter().any(|t| t.is_nan()) {
         let v_before = s.v;
-        wot_step(veh, &mut s, target, f64::INFINITY);
+        wot_step(veh, &mut s, target);
         if s.accel > peak {
             peak = s.accel;
             t_peak = s.t;
         }
-        let cross = |vx: f64| s.t - DT_S * (s.v - vx) / (s.v - v_before).max(1e-12);
-        if t48.is_nan() && s.v >= v48 {
-            t48 = cross(v48);
-        }
-        if t96.is_nan() && s.v >= v96 {
-            t96 = cross(v96);
+        for (mark, time) in marks.iter().zip(times.iter_mut()) {
+            if time.is_nan() && s.v >= *mark {
+                *time = s.t - DT_S * (s.v - mark) / (s.v - v_before).max(1e-12);
+            }
         }
     }
-    Launch { peak_accel: peak, time_to_peak: t_peak, t48, t96 }
-}
-
-fn passing(veh: &Conventional) -> f64 {
-    let (v0, v1) = (kph_to_mps(80.5), kph_to_mps(128.7));
-    // Steady cruise: the part-load schedule's engine speed for the road-load power.
-    let r = veh.chassis.wheel_radius_m;
-    let w_out = v0 / r * veh.final_drive.ratio;
-    let p_cruise = veh.chassis.road_load(v0, 0.0).total_n() * v0 + veh.accessory_w;
-    let ratio = veh.cvt.scheduled_ratio(w_out, p_cruise, veh.optimal_speed.eval(p_cruise));
-    let w_cruise = (ratio * w_out).max(veh.engine.idle_speed);
-    let mut s = WotState { v: v0, w_e: w_cruise, locked: true, t: 0.0, accel: 0.0 };
-    let max_rise = rpm_to_rad_per_s(KICKDOWN_RATE_RPM_PER_S) * DT_S;
-    while s.t < 60.0 {
-        let v_before = s.v;
-        wot_step(veh, &mut s, veh.engine.peak_power_speed, max_rise);
-        if s.v >= v1 {
-            return s.t - DT_S * (s.v - v1) / (s.v - v_before).max(1e-12);
-        }
+    Launch {
+        peak_accel: peak,
+        time_to_peak: t_peak,
+        t48: times[0],
+        t96: times[1],
+        t80: times[2],
+        t129: times[3],
     }
-    f64::NAN
 }
 
 #[cfg(test)]

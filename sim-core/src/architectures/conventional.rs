@@ -125,17 +125,25 @@ impl Conventional {
             chassis: Chassis::from_doc(doc),
             converter: doc.torque_converter.as_ref().map(TorqueConverter::from_doc),
             cvt: Cvt::from_doc(&doc.cvt),
-            final_drive: FinalDrive { ratio: doc.final_drive.ratio, efficiency: doc.final_drive.efficiency },
+            final_drive: FinalDrive {
+                ratio: doc.final_drive.ratio,
+                efficiency: doc.final_drive.efficiency,
+            },
             accessory_w: doc.accessory_power_w,
             optimal_speed,
-            cold_start: (doc.cold_start.initial_fuel_penalty_fraction, doc.cold_start.warm_up_time_constant_s),
+            cold_start: (
+                doc.cold_start.initial_fuel_penalty_fraction,
+                doc.cold_start.warm_up_time_constant_s,
+            ),
             engine,
         }
     }
 
     /// Initial state: engine idling.
     pub fn initial_state(&self) -> PowertrainState {
-        PowertrainState { engine_speed: self.engine.idle_speed }
+        PowertrainState {
+            engine_speed: self.engine.idle_speed,
+        }
     }
 
     /// Solves one step (see module docs) and advances `state`.
@@ -161,7 +169,11 @@ impl Conventional {
         let w_prev = state.engine_speed;
         let inertia_power = |w: f64| e.inertia_kg_m2 * (w * w - w_prev * w_prev) / (2.0 * dt);
 
-        let mut out = StepResult { required_force_n: f_req, locked, ..Default::default() };
+        let mut out = StepResult {
+            required_force_n: f_req,
+            locked,
+            ..Default::default()
+        };
         let (w_e, t_e, fuel_on, ratio, t_wheel_dl, converter_loss_w, transmission_loss_w);
 
         if locked && w_out > 0.0 {
@@ -178,7 +190,11 @@ impl Conventional {
             let t_ct = e.closed_throttle_torque(w);
             let t_max = e.max_torque(w);
             let cut = t_req < 0.0 && w >= e.fuel_cut_off_min_speed;
-            let t_eng = if cut { t_req.max(t_ct) } else { t_req.min(t_max) };
+            let t_eng = if cut {
+                t_req.max(t_ct)
+            } else {
+                t_req.min(t_max)
+            };
             // What reaches the wheels when the engine torque is limited.
             let t_var_dl = t_eng - t_spin - t_acc - p_j / w;
             let t_out_dl = self.cvt.variator_output_torque(t_var_dl, rt);
@@ -192,8 +208,10 @@ impl Conventional {
             transmission_loss_w = t_spin * w + (t_var_dl * w - t_out_dl * w_out);
             out.fuel_cut = cut;
         } else {
-            // Converter open (launch, creep, standstill) with the CVT at its launch ratio.
-            let rt = self.cvt.max_ratio;
+            // Converter open (launch, creep, standstill): the CVT follows the same schedule
+            // with the turbine as its input, which holds the launch ratio at low speed.
+            let opt = self.optimal_speed.eval(p_demand);
+            let rt = self.cvt.scheduled_ratio(w_out, p_demand, opt);
             let w_t = rt * w_out;
             let t_t_req = self.cvt.variator_input_torque(t_out_req, rt);
             let point = match &self.converter {
@@ -238,7 +256,11 @@ impl Conventional {
 
         let p_j = inertia_power(w_e);
         state.engine_speed = w_e;
-        let cold = if d.cold_start { self.cold_start.0 * (-d.time_s / self.cold_start.1).exp() } else { 0.0 };
+        let cold = if d.cold_start {
+            self.cold_start.0 * (-d.time_s / self.cold_start.1).exp()
+        } else {
+            0.0
+        };
         let base_fuel = if fuel_on { e.fuel_rate(w_e, t_e) } else { 0.0 };
         out.fuel_rate_g_per_s = base_fuel * (1.0 + cold);
         out.cold_extra_g_per_s = base_fuel * cold;
@@ -249,7 +271,11 @@ impl Conventional {
         // Delivered wheel torque versus demand: the excess of a delivered torque goes to the
         // brakes; a deficit in traction is a shortfall.
         let diff = t_wheel_dl - t_wheel_req; // > 0: brakes absorb; < 0: shortfall
-        let (brake_w, shortfall_n) = if diff >= 0.0 { (diff * w_wheel, 0.0) } else { (0.0, -diff / r) };
+        let (brake_w, shortfall_n) = if diff >= 0.0 {
+            (diff * w_wheel, 0.0)
+        } else {
+            (0.0, -diff / r)
+        };
         out.brake_power_w = brake_w;
         out.shortfall_n = if f_req > 0.0 { shortfall_n } else { 0.0 };
         out.wheel_power_w = t_wheel_dl * w_wheel;

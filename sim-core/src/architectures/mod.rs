@@ -62,11 +62,15 @@ impl ArchId {
 
     /// Parses an id, naming the known ones on failure.
     pub fn parse(id: &str) -> Result<ArchId> {
-        ArchId::ALL.iter().copied().find(|a| a.as_str() == id).ok_or_else(|| SimError::UnknownId {
-            kind: "architecture".into(),
-            id: id.into(),
-            known: ArchId::ALL.iter().map(|a| a.as_str().to_string()).collect(),
-        })
+        ArchId::ALL
+            .iter()
+            .copied()
+            .find(|a| a.as_str() == id)
+            .ok_or_else(|| SimError::UnknownId {
+                kind: "architecture".into(),
+                id: id.into(),
+                known: ArchId::ALL.iter().map(|a| a.as_str().to_string()).collect(),
+            })
     }
 }
 

@@ -49,7 +49,10 @@ impl Chassis {
     pub fn from_doc(doc: &VehicleDoc) -> Chassis {
         Chassis {
             mass_kg: doc.mass_kg,
-            aero_coefficient: 0.5 * doc.air_density_kg_per_m3 * doc.drag_coefficient * doc.frontal_area_m2,
+            aero_coefficient: 0.5
+                * doc.air_density_kg_per_m3
+                * doc.drag_coefficient
+                * doc.frontal_area_m2,
             rolling_resistance_coefficient: doc.rolling_resistance_coefficient,
             wheel_radius_m: doc.tire_rolling_radius_m,
             wheels_inertia_kg_m2: doc.wheels_inertia_kg_m2,
@@ -78,7 +81,11 @@ impl Chassis {
         let weight = self.mass_kg * GRAVITY_MPS2;
         RoadLoad {
             aero_n: self.aero_coefficient * v * v,
-            rolling_n: if v > 0.0 { self.rolling_resistance_coefficient * weight * cos } else { 0.0 },
+            rolling_n: if v > 0.0 {
+                self.rolling_resistance_coefficient * weight * cos
+            } else {
+                0.0
+            },
             grade_n: weight * sin,
         }
     }

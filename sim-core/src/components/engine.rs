@@ -29,7 +29,8 @@ use crate::vehicle::EngineDoc;
 use serde::Deserialize;
 use std::sync::OnceLock;
 
-const SATURN_MAP_JSON: &str = include_str!("../../../assets/maps/engine_FC_SI95_saturn_1p9L_95kW.json");
+const SATURN_MAP_JSON: &str =
+    include_str!("../../../assets/maps/engine_FC_SI95_saturn_1p9L_95kW.json");
 /// Base map's speed of rated power (95 kW at 6000 rpm), rpm.
 const BASE_RATED_SPEED_RPM: f64 = 6000.0;
 /// Base map's first WOT torque peak, rpm (165.4 N·m at 2500 rpm).
@@ -91,10 +92,19 @@ impl Engine {
     /// Builds the scaled engine from its document.
     pub fn from_doc(doc: &EngineDoc) -> Engine {
         let base = base_map();
-        let base_peak_torque = base.wot_torque_nm.values.iter().copied().fold(0.0, f64::max);
+        let base_peak_torque = base
+            .wot_torque_nm
+            .values
+            .iter()
+            .copied()
+            .fold(0.0, f64::max);
         let k_speed = doc.peak_power_speed_rpm / BASE_RATED_SPEED_RPM;
         let k_torque = doc.peak_torque_nm / base_peak_torque;
-        let speeds: Vec<f64> = base.speed_rpm.iter().map(|&n| rpm_to_rad_per_s(n * k_speed)).collect();
+        let speeds: Vec<f64> = base
+            .speed_rpm
+            .iter()
+            .map(|&n| rpm_to_rad_per_s(n * k_speed))
+            .collect();
         let torques: Vec<f64> = base.torque_nm.iter().map(|&t| t * k_torque).collect();
         let mut z = Vec::with_capacity(speeds.len() * torques.len());
         for row in &base.fuel_rate_g_per_s_derived.values {
@@ -111,7 +121,6 @@ impl Engine {
         );
 
         // WOT curve (see module docs).
-        let idle = rpm_to_rad_per_s(doc.idle_speed_rpm);
         let n_tq = doc.peak_torque_speed_rpm;
         let n_pw = doc.peak_power_speed_rpm;
         let n_max = doc.max_speed_rpm;
@@ -133,7 +142,6 @@ impl Engine {
             wx.push(rpm_to_rad_per_s(n_max));
             wy.push(0.9 * doc.peak_power_w / rpm_to_rad_per_s(n_max));
         }
-        let _ = idle;
         Engine {
             lowest_map_torque_nm: torques[0],
             map_torque_step_nm: torques[1] - torques[0],
@@ -174,7 +182,9 @@ impl Engine {
             self.fuel_map.eval(w, t)
         } else {
             let f0 = self.fuel_map.eval(w, self.lowest_map_torque_nm);
-            let f1 = self.fuel_map.eval(w, self.lowest_map_torque_nm + self.map_torque_step_nm);
+            let f1 = self
+                .fuel_map
+                .eval(w, self.lowest_map_torque_nm + self.map_torque_step_nm);
             let slope = (f1 - f0) / self.map_torque_step_nm;
             (f0 + slope * (t - self.lowest_map_torque_nm)).max(0.0)
         }
@@ -192,7 +202,11 @@ impl Engine {
 
     /// The WOT curve's breakpoints: (rad/s, N·m).
     pub fn wot_points(&self) -> impl Iterator<Item = (f64, f64)> + '_ {
-        self.wot.xs().iter().copied().zip(self.wot.ys().iter().copied())
+        self.wot
+            .xs()
+            .iter()
+            .copied()
+            .zip(self.wot.ys().iter().copied())
     }
 }
 

@@ -68,7 +68,8 @@ impl TorqueConverter {
         if sr >= self.coupling_speed_ratio {
             1.0
         } else {
-            self.stall_torque_ratio - (self.stall_torque_ratio - 1.0) * sr.max(0.0) / self.coupling_speed_ratio
+            self.stall_torque_ratio
+                - (self.stall_torque_ratio - 1.0) * sr.max(0.0) / self.coupling_speed_ratio
         }
     }
 
@@ -76,13 +77,25 @@ impl TorqueConverter {
     /// Above SR = 1 (turbine overrunning) the converter is taken to transmit no torque.
     #[inline]
     pub fn at_speeds(&self, pump_speed: f64, turbine_speed: f64) -> ConverterPoint {
-        let sr = if pump_speed > 0.0 { turbine_speed / pump_speed } else { 1.0 };
+        let sr = if pump_speed > 0.0 {
+            turbine_speed / pump_speed
+        } else {
+            1.0
+        };
         if sr >= 0.995 {
-            return ConverterPoint { pump_speed, pump_torque: 0.0, turbine_torque: 0.0 };
+            return ConverterPoint {
+                pump_speed,
+                pump_torque: 0.0,
+                turbine_torque: 0.0,
+            };
         }
         let k = self.k_factor(sr);
         let tp = (pump_speed / k).powi(2);
-        ConverterPoint { pump_speed, pump_torque: tp, turbine_torque: self.torque_ratio(sr) * tp }
+        ConverterPoint {
+            pump_speed,
+            pump_torque: tp,
+            turbine_torque: self.torque_ratio(sr) * tp,
+        }
     }
 
     /// Pump speed and torque that deliver `turbine_torque` (> 0) at `turbine_speed` (≥ 0).
@@ -108,7 +121,11 @@ impl TorqueConverter {
         let tr = self.torque_ratio(sr);
         let tp = turbine_torque / tr;
         let wp = self.k_factor(sr) * tp.sqrt();
-        ConverterPoint { pump_speed: wp.max(turbine_speed), pump_torque: tp, turbine_torque }
+        ConverterPoint {
+            pump_speed: wp.max(turbine_speed),
+            pump_torque: tp,
+            turbine_torque,
+        }
     }
 }
 
@@ -127,7 +144,10 @@ mod tests {
         for (wt, tt) in [(0.0, 50.0), (50.0, 120.0), (150.0, 80.0), (200.0, 300.0)] {
             let p = c.for_turbine(wt, tt);
             let back = c.at_speeds(p.pump_speed, wt);
-            assert!((back.turbine_torque - tt).abs() / tt < 1e-4, "{wt} {tt}: {p:?} {back:?}");
+            assert!(
+                (back.turbine_torque - tt).abs() / tt < 1e-4,
+                "{wt} {tt}: {p:?} {back:?}"
+            );
         }
     }
 

@@ -8,7 +8,11 @@ use crate::error::{Result, SimError};
 use crate::units::kph_to_mps;
 
 fn parse_err(line: usize, message: impl Into<String>) -> SimError {
-    SimError::Parse { what: "drive cycle CSV".into(), line: Some(line), message: message.into() }
+    SimError::Parse {
+        what: "drive cycle CSV".into(),
+        line: Some(line),
+        message: message.into(),
+    }
 }
 
 /// Parses a drive cycle from CSV text. `id` names the result.
@@ -18,16 +22,43 @@ fn parse_err(line: usize, message: impl Into<String>) -> SimError {
 /// finite and non-negative; `grade_pct` is optional, within ±60 %. Blank lines and lines starting
 /// with `#` are ignored. At least two data rows are needed.
 pub fn parse_csv(text: &str, id: &str) -> Result<Cycle> {
-    let mut lines = text.lines().enumerate().map(|(i, l)| (i + 1, l.trim())).filter(|(_, l)| !l.is_empty() && !l.starts_with('#'));
-    let (header_line, header) = lines.next().ok_or_else(|| parse_err(1, "the file is empty: expected a header such as `time_s,speed_kph`"))?;
-    let names: Vec<String> = header.split(',').map(|s| s.trim().trim_matches('"').to_ascii_lowercase()).collect();
+    let mut lines = text
+        .lines()
+        .enumerate()
+        .map(|(i, l)| (i + 1, l.trim()))
+        .filter(|(_, l)| !l.is_empty() && !l.starts_with('#'));
+    let (header_line, header) = lines.next().ok_or_else(|| {
+        parse_err(
+            1,
+            "the file is empty: expected a header such as `time_s,speed_kph`",
+        )
+    })?;
+    let names: Vec<String> = header
+        .split(',')
+        .map(|s| s.trim().trim_matches('"').to_ascii_lowercase())
+        .collect();
     let col = |name: &str| names.iter().position(|n| n == name);
-    let t_col = col("time_s").ok_or_else(|| parse_err(header_line, format!("no `time_s` column in header `{header}`")))?;
+    let t_col = col("time_s").ok_or_else(|| {
+        parse_err(
+            header_line,
+            format!("no `time_s` column in header `{header}`"),
+        )
+    })?;
     let (v_col, v_scale) = match (col("speed_kph"), col("speed_mps")) {
         (Some(c), None) => (c, kph_to_mps(1.0)),
         (None, Some(c)) => (c, 1.0),
-        (Some(_), Some(_)) => return Err(parse_err(header_line, "both `speed_kph` and `speed_mps` given: keep one")),
-        (None, None) => return Err(parse_err(header_line, format!("no `speed_kph` or `speed_mps` column in header `{header}`"))),
+        (Some(_), Some(_)) => {
+            return Err(parse_err(
+                header_line,
+                "both `speed_kph` and `speed_mps` given: keep one",
+            ))
+        }
+        (None, None) => {
+            return Err(parse_err(
+                header_line,
+                format!("no `speed_kph` or `speed_mps` column in header `{header}`"),
+            ))
+        }
     };
     let g_col = col("grade_pct");
 
@@ -37,30 +68,50 @@ pub fn parse_csv(text: &str, id: &str) -> Result<Cycle> {
     for (line_no, line) in lines {
         let fields: Vec<&str> = line.split(',').map(str::trim).collect();
         if fields.len() != names.len() {
-            return Err(parse_err(line_no, format!("expected {} fields, found {}", names.len(), fields.len())));
+            return Err(parse_err(
+                line_no,
+                format!("expected {} fields, found {}", names.len(), fields.len()),
+            ));
         }
         let num = |c: usize, name: &str| -> Result<f64> {
-            let v: f64 = fields[c].parse().map_err(|_| parse_err(line_no, format!("`{name}` is not a number: `{}`", fields[c])))?;
+            let v: f64 = fields[c].parse().map_err(|_| {
+                parse_err(
+                    line_no,
+                    format!("`{name}` is not a number: `{}`", fields[c]),
+                )
+            })?;
             if !v.is_finite() {
-                return Err(parse_err(line_no, format!("`{name}` is not finite: `{}`", fields[c])));
+                return Err(parse_err(
+                    line_no,
+                    format!("`{name}` is not finite: `{}`", fields[c]),
+                ));
             }
             Ok(v)
         };
         let t = num(t_col, "time_s")?;
         if let Some(&prev) = time_s.last() {
             if t <= prev {
-                return Err(parse_err(line_no, format!("time must increase: {t} s follows {prev} s")));
+                return Err(parse_err(
+                    line_no,
+                    format!("time must increase: {t} s follows {prev} s"),
+                ));
             }
         }
         let v = num(v_col, &names[v_col])?;
         if v < 0.0 {
-            return Err(parse_err(line_no, format!("speed must not be negative: {v}")));
+            return Err(parse_err(
+                line_no,
+                format!("speed must not be negative: {v}"),
+            ));
         }
         let g = match g_col {
             Some(c) => {
                 let g = num(c, "grade_pct")?;
                 if g.abs() > 60.0 {
-                    return Err(parse_err(line_no, format!("grade_pct {g} is outside -60..=60")));
+                    return Err(parse_err(
+                        line_no,
+                        format!("grade_pct {g} is outside -60..=60"),
+                    ));
                 }
                 g / 100.0
             }
@@ -71,9 +122,19 @@ pub fn parse_csv(text: &str, id: &str) -> Result<Cycle> {
         grade.push(g);
     }
     if time_s.len() < 2 {
-        return Err(parse_err(header_line, format!("need at least 2 data rows, found {}", time_s.len())));
+        return Err(parse_err(
+            header_line,
+            format!("need at least 2 data rows, found {}", time_s.len()),
+        ));
     }
-    Ok(Cycle { id: id.into(), name: id.into(), time_s, speed_mps, grade, phases: Vec::new() })
+    Ok(Cycle {
+        id: id.into(),
+        name: id.into(),
+        time_s,
+        speed_mps,
+        grade,
+        phases: Vec::new(),
+    })
 }
 
 #[cfg(test)]

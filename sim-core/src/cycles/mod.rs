@@ -55,13 +55,21 @@ pub const BUILTIN: [BuiltinCycle; 7] = [
         name: "EPA FTP-75 (urban, cold start, 3 bags)",
         csv: include_str!("../../../assets/cycles/ftp75.csv"),
     },
-    BuiltinCycle { id: "udds", name: "EPA UDDS (LA-4)", csv: include_str!("../../../assets/cycles/udds.csv") },
+    BuiltinCycle {
+        id: "udds",
+        name: "EPA UDDS (LA-4)",
+        csv: include_str!("../../../assets/cycles/udds.csv"),
+    },
     BuiltinCycle {
         id: "hwfet",
         name: "EPA HWFET (highway)",
         csv: include_str!("../../../assets/cycles/hwfet.csv"),
     },
-    BuiltinCycle { id: "us06", name: "EPA US06 (aggressive)", csv: include_str!("../../../assets/cycles/us06.csv") },
+    BuiltinCycle {
+        id: "us06",
+        name: "EPA US06 (aggressive)",
+        csv: include_str!("../../../assets/cycles/us06.csv"),
+    },
     BuiltinCycle {
         id: "sc03",
         name: "EPA SC03 (air conditioning)",
@@ -72,26 +80,45 @@ pub const BUILTIN: [BuiltinCycle; 7] = [
         name: "WLTC class 3b",
         csv: include_str!("../../../assets/cycles/wltc_class3b.csv"),
     },
-    BuiltinCycle { id: "nedc", name: "NEDC (4 x ECE-15 + EUDC)", csv: include_str!("../../../assets/cycles/nedc.csv") },
+    BuiltinCycle {
+        id: "nedc",
+        name: "NEDC (4 x ECE-15 + EUDC)",
+        csv: include_str!("../../../assets/cycles/nedc.csv"),
+    },
 ];
 
 impl Cycle {
     /// Loads a built-in cycle by id.
     pub fn builtin(id: &str) -> Result<Cycle> {
-        let entry = BUILTIN.iter().find(|c| c.id == id).ok_or_else(|| SimError::UnknownId {
-            kind: "cycle".into(),
-            id: id.into(),
-            known: BUILTIN.iter().map(|c| c.id.to_string()).collect(),
-        })?;
+        let entry = BUILTIN
+            .iter()
+            .find(|c| c.id == id)
+            .ok_or_else(|| SimError::UnknownId {
+                kind: "cycle".into(),
+                id: id.into(),
+                known: BUILTIN.iter().map(|c| c.id.to_string()).collect(),
+            })?;
         let mut cycle = parse_csv(entry.csv, entry.id)?;
         cycle.name = entry.name.to_string();
         if entry.id == "ftp75" {
             // Bags as in assets/PROVENANCE.md: 1 = 0-505 s, 2 = 505-1369 s, 3 = 1369-1874 s
             // (the 10-minute hot soak is not in the trace).
             cycle.phases = vec![
-                Phase { name: "bag 1 (cold transient)".into(), start_index: 0, end_index: 505 },
-                Phase { name: "bag 2 (stabilized)".into(), start_index: 505, end_index: 1369 },
-                Phase { name: "bag 3 (hot transient)".into(), start_index: 1369, end_index: 1874 },
+                Phase {
+                    name: "bag 1 (cold transient)".into(),
+                    start_index: 0,
+                    end_index: 505,
+                },
+                Phase {
+                    name: "bag 2 (stabilized)".into(),
+                    start_index: 505,
+                    end_index: 1369,
+                },
+                Phase {
+                    name: "bag 3 (hot transient)".into(),
+                    start_index: 1369,
+                    end_index: 1874,
+                },
             ];
         }
         Ok(cycle)
@@ -162,7 +189,11 @@ mod tests {
         ];
         for (id, km, vmax) in expect {
             let c = Cycle::builtin(id).expect("builtin cycle loads");
-            assert!((c.distance_m() / 1000.0 - km).abs() < 0.002, "{id}: {}", c.distance_m());
+            assert!(
+                (c.distance_m() / 1000.0 - km).abs() < 0.002,
+                "{id}: {}",
+                c.distance_m()
+            );
             assert!((mps_to_kph(c.max_speed_mps()) - vmax).abs() < 0.01, "{id}");
         }
     }

@@ -61,7 +61,14 @@ pub(crate) fn run(vehicle: &Conventional, cycle: &Cycle, cold: bool, rec: &mut R
                 integral -= err * dt;
             }
             let v_next = (v + demand.accel_mps2 * dt).max(0.0);
-            rec.step(demand.time_s, dt, target + 0.5 * slope * dt, demand.speed_mps, demand.speed_mps * dt, &r);
+            rec.step(
+                demand.time_s,
+                dt,
+                target + 0.5 * slope * dt,
+                demand.speed_mps,
+                demand.speed_mps * dt,
+                &r,
+            );
             v = v_next;
         }
         rec.speed_error(v - vb);

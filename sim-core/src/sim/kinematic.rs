@@ -20,7 +20,14 @@ pub(crate) fn run(vehicle: &Conventional, cycle: &Cycle, cold: bool, rec: &mut R
             cold_start: cold,
         };
         let r = vehicle.step(&mut state, &demand);
-        rec.step(demand.time_s, dt, demand.speed_mps, demand.speed_mps, demand.speed_mps * dt, &r);
+        rec.step(
+            demand.time_s,
+            dt,
+            demand.speed_mps,
+            demand.speed_mps,
+            demand.speed_mps * dt,
+            &r,
+        );
         rec.speed_error(0.0);
     }
 }

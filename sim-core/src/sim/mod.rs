@@ -120,11 +120,19 @@ pub struct RunResult {
 pub fn simulate(doc: &VehicleDoc, cycle: &Cycle, opts: &SimOptions) -> Result<RunResult> {
     doc.validate()?;
     if cycle.len() < 2 {
-        return Err(SimError::invalid("cycle", format!("{} samples", cycle.len()), "at least 2 samples"));
+        return Err(SimError::invalid(
+            "cycle",
+            format!("{} samples", cycle.len()),
+            "at least 2 samples",
+        ));
     }
     match doc.architecture {
         ArchId::Conventional => {}
-        other => return Err(SimError::Unsupported { what: format!("simulation of architecture `{other}`") }),
+        other => {
+            return Err(SimError::Unsupported {
+                what: format!("simulation of architecture `{other}`"),
+            })
+        }
     }
     let vehicle = Conventional::from_doc(doc);
     let cold = opts.cold_start.unwrap_or(cycle.id == "ftp75");
@@ -158,7 +166,13 @@ impl Recorder {
         let phase_bounds = cycle
             .phases
             .iter()
-            .map(|p| (p.name.clone(), cycle.time_s[p.start_index] - t0, cycle.time_s[p.end_index] - t0))
+            .map(|p| {
+                (
+                    p.name.clone(),
+                    cycle.time_s[p.start_index] - t0,
+                    cycle.time_s[p.end_index] - t0,
+                )
+            })
             .collect::<Vec<_>>();
         Recorder {
             audit_j: EnergyAudit::default(),
@@ -172,14 +186,26 @@ impl Recorder {
             cut_s: 0.0,
             phase_acc: vec![(0.0, 0.0); phase_bounds.len()],
             phase_bounds,
-            trace: if record { Some(Trace::with_capacity(cycle.len())) } else { None },
+            trace: if record {
+                Some(Trace::with_capacity(cycle.len()))
+            } else {
+                None
+            },
         }
     }
 
     /// Records one step of length `dt` centred at `t_mid` (time since start).
     #[inline]
     #[allow(clippy::too_many_arguments)]
-    pub(crate) fn step(&mut self, t_mid: f64, dt: f64, target_mps: f64, speed_mps: f64, distance_m: f64, r: &StepResult) {
+    pub(crate) fn step(
+        &mut self,
+        t_mid: f64,
+        dt: f64,
+        target_mps: f64,
+        speed_mps: f64,
+        distance_m: f64,
+        r: &StepResult,
+    ) {
         let a = &mut self.audit_j;
         let en = &r.energy;
         a.fuel_kj += en.fuel;
@@ -238,14 +264,22 @@ impl Recorder {
                 mpg_unadjusted: mpg_u,
                 l_per_100km_unadjusted: mpg_to_l_per_100km(mpg_u),
                 trace_error_max_kph: self.err_max,
-                trace_error_rms_kph: if self.err_n > 0 { (self.err_sq / self.err_n as f64).sqrt() } else { 0.0 },
+                trace_error_rms_kph: if self.err_n > 0 {
+                    (self.err_sq / self.err_n as f64).sqrt()
+                } else {
+                    0.0
+                },
                 time_demand_unmet_s: self.unmet_s,
                 time_fuel_cut_s: self.cut_s,
                 phases: self
                     .phase_bounds
                     .iter()
                     .zip(&self.phase_acc)
-                    .map(|((name, _, _), (f, d))| PhaseSummary { name: name.clone(), fuel_g: *f, distance_km: d / 1000.0 })
+                    .map(|((name, _, _), (f, d))| PhaseSummary {
+                        name: name.clone(),
+                        fuel_g: *f,
+                        distance_km: d / 1000.0,
+                    })
                     .collect(),
                 energy_audit: EnergyAudit::from_joules(self.audit_j),
             },

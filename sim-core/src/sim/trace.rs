@@ -56,7 +56,8 @@ impl Trace {
         self.speed_kph.push(mps_to_kph(speed_mps));
         self.engine_speed_rpm.push(rad_per_s_to_rpm(r.engine_speed));
         self.engine_torque_nm.push(r.engine_torque);
-        self.engine_power_kw.push(r.engine_speed * r.engine_torque / 1000.0);
+        self.engine_power_kw
+            .push(r.engine_speed * r.engine_torque / 1000.0);
         self.fuel_rate_g_per_s.push(r.fuel_rate_g_per_s);
         self.cvt_ratio.push(r.ratio);
         self.lockup.push(u8::from(r.locked));
