@@ -31,11 +31,12 @@ pub fn skip_browser() -> bool {
     skip
 }
 
-/// The `hevlab` binary: `HEVLAB_BIN`, else `<target>/debug/hevlab`. Panics with what to run
+/// The `hevlab` binary: `HEVLAB_BIN` (relative to the workspace root), else
+/// `<target>/debug/hevlab`. Panics with what to run
 /// if it is missing.
 pub fn hevlab_bin() -> PathBuf {
     let bin = match std::env::var_os("HEVLAB_BIN") {
-        Some(path) => PathBuf::from(path),
+        Some(path) => workspace_root().join(path),
         None => {
             let target = std::env::var_os("CARGO_TARGET_DIR")
                 .map(|t| workspace_root().join(t))
@@ -54,11 +55,11 @@ pub fn hevlab_bin() -> PathBuf {
     bin
 }
 
-/// The built web bundle: `HEVLAB_WEB_DIR`, else `web/dist`. Panics with what to run if it has
+/// The built web bundle: `HEVLAB_WEB_DIR` (relative to the workspace root), else `web/dist`. Panics with what to run if it has
 /// no `web_bg.wasm`.
 pub fn web_dir() -> PathBuf {
     let dir = std::env::var_os("HEVLAB_WEB_DIR")
-        .map(PathBuf::from)
+        .map(|dir| workspace_root().join(dir))
         .unwrap_or_else(|| workspace_root().join("web").join("dist"));
     assert!(
         dir.join("web_bg.wasm").is_file() && dir.join("index.html").is_file(),

@@ -8,6 +8,7 @@
 use hevlab_tests::{
     chromium, hevlab_bin, http_get, skip_browser, text_of_testid, web_dir, workspace_root, Server,
 };
+use std::process::Command;
 use std::time::Duration;
 
 const CHROMIUM_TIMEOUT: Duration = Duration::from_secs(90);
@@ -63,6 +64,21 @@ fn home_page_shows_urban_mpg_computed_in_the_browser() {
         "chromium wrote no screenshot to {}",
         shot.display()
     );
+}
+
+/// `hevlab fuel-economy --arch conventional --json`'s `urban.mpg`.
+fn native_urban_mpg() -> f64 {
+    let out = Command::new(hevlab_bin())
+        .args(["fuel-economy", "--arch", "conventional", "--json"])
+        .output()
+        .expect("hevlab runs");
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let report: serde_json::Value = serde_json::from_slice(&out.stdout).expect("JSON report");
+    report["urban"]["mpg"].as_f64().expect("urban.mpg")
 }
 
 #[test]

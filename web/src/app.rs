@@ -83,7 +83,7 @@ fn Economy(view: EconomyView, took_ms: f64) -> impl IntoView {
             <tbody>{view.rows.into_iter().map(row).collect_view()}</tbody>
         </table>
         <p class="note" data-testid="timing">
-            {format!("Computed by sim-core (WebAssembly) in this browser in {took_ms:.0} ms.")}
+            {format!("Computed by sim-core (WebAssembly) in this browser in {}.", view_model::duration_text(took_ms))}
         </p>
     }
 }

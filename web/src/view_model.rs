@@ -122,6 +122,15 @@ pub fn one_decimal(x: f64) -> String {
     }
 }
 
+/// A duration for people: `35 ms`, or `under 1 ms`.
+pub fn duration_text(ms: f64) -> String {
+    if ms >= 1.0 {
+        format!("{ms:.0} ms")
+    } else {
+        "under 1 ms".into()
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -168,5 +177,11 @@ mod tests {
     fn non_finite_numbers_show_as_not_available() {
         assert_eq!(one_decimal(f64::NAN), "n/a");
         assert_eq!(one_decimal(24.64), "24.6");
+    }
+
+    #[test]
+    fn durations_read_naturally() {
+        assert_eq!(duration_text(35.4), "35 ms");
+        assert_eq!(duration_text(0.0), "under 1 ms");
     }
 }
