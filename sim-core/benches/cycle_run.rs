@@ -9,6 +9,9 @@ use sim_core::Cycle;
 fn bench(c: &mut Criterion) {
     let doc = conventional();
     let ftp = Cycle::builtin("ftp75").expect("ftp75");
+    c.bench_function("conventional vehicle build", |b| {
+        b.iter(|| sim_core::architectures::conventional::Conventional::from_doc(black_box(&doc)))
+    });
     for method in [Method::Kinematic, Method::Dynamic] {
         let opts = SimOptions {
             method,

@@ -47,6 +47,37 @@ impl Table1 {
     }
 }
 
+/// A piecewise-linear function sampled on a uniform grid, clamped at both ends: O(1) lookup.
+#[derive(Debug, Clone, PartialEq)]
+pub struct UniformTable1 {
+    x0: f64,
+    dx: f64,
+    y: Vec<f64>,
+}
+
+impl UniformTable1 {
+    /// Samples `f` at `n` (≥ 2) points from `x0` to `x1`.
+    pub fn sample(x0: f64, x1: f64, n: usize, f: impl Fn(f64) -> f64) -> UniformTable1 {
+        let n = n.max(2);
+        let dx = (x1 - x0) / (n - 1) as f64;
+        UniformTable1 {
+            x0,
+            dx,
+            y: (0..n).map(|i| f(x0 + dx * i as f64)).collect(),
+        }
+    }
+
+    /// Value at `x`, clamped to the end values outside the table.
+    #[inline]
+    pub fn eval(&self, x: f64) -> f64 {
+        let n = self.y.len();
+        let fx = ((x - self.x0) / self.dx).clamp(0.0, (n - 1) as f64);
+        let i = (fx as usize).min(n - 2);
+        let t = fx - i as f64;
+        self.y[i] + t * (self.y[i + 1] - self.y[i])
+    }
+}
+
 /// A bilinear table on a uniform grid, clamped at the edges.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Grid2 {
@@ -103,6 +134,14 @@ mod tests {
         assert_eq!(t.eval(0.5), 5.0);
         assert_eq!(t.eval(2.0), 20.0);
         assert_eq!(t.eval(9.0), 30.0);
+    }
+
+    #[test]
+    fn uniform_table_matches_the_function_on_lines() {
+        let t = UniformTable1::sample(1.0, 5.0, 9, |x| 3.0 * x - 2.0);
+        assert_eq!(t.eval(0.0), 1.0);
+        assert!((t.eval(2.3) - 4.9).abs() < 1e-12);
+        assert_eq!(t.eval(9.0), 13.0);
     }
 
     #[test]

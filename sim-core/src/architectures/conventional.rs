@@ -12,7 +12,7 @@ use crate::components::engine::Engine;
 use crate::components::final_drive::FinalDrive;
 use crate::components::torque_converter::TorqueConverter;
 use crate::fuel::GASOLINE_LHV_J_PER_G;
-use crate::interp::Table1;
+use crate::interp::UniformTable1;
 use crate::vehicle::VehicleDoc;
 
 /// The assembled conventional vehicle.
@@ -31,7 +31,7 @@ pub struct Conventional {
     /// Accessory power at the crank, W.
     pub accessory_w: f64,
     /// Most efficient engine speed (rad/s) against engine power (W).
-    pub optimal_speed: Table1,
+    pub optimal_speed: UniformTable1,
     /// Cold start: initial extra fuel fraction and time constant (s).
     pub cold_start: (f64, f64),
 }
@@ -303,15 +303,15 @@ impl Conventional {
 }
 
 /// For each engine power, the speed (rad/s) with the lowest fuel rate, using at most 90 % of
-/// WOT torque (a production reserve for drivability).
-fn optimal_speed_line(e: &Engine) -> Table1 {
-    let n_p = 41;
-    let mut ps = Vec::with_capacity(n_p);
-    let mut ws = Vec::with_capacity(n_p);
-    for i in 0..n_p {
-        let p = e.peak_power_w * 0.9 * i as f64 / (n_p - 1) as f64;
+/// WOT torque (a production reserve for drivability). Zero power maps to idle.
+fn optimal_speed_line(e: &Engine) -> UniformTable1 {
+    let p_max = e.peak_power_w * 0.9;
+    UniformTable1::sample(0.0, p_max, 25, |p| {
+        if p <= 0.0 {
+            return e.idle_speed;
+        }
         let mut best = (f64::INFINITY, e.idle_speed);
-        let n_w = 120;
+        let n_w = 40;
         for j in 0..=n_w {
             let w = e.idle_speed + (e.peak_power_speed - e.idle_speed) * j as f64 / n_w as f64;
             let t = p / w;
@@ -323,10 +323,6 @@ fn optimal_speed_line(e: &Engine) -> Table1 {
                 best = (f, w);
             }
         }
-        ps.push(p);
-        ws.push(best.1);
-    }
-    // The optimum at zero power is meaningless (no output); take idle.
-    ws[0] = e.idle_speed;
-    Table1::new(ps, ws)
+        best.1
+    })
 }

@@ -7,6 +7,7 @@
 //! single-stage three-element converter (Kotwicki, "Dynamic models for torque converter
 //! equipped vehicles", SAE 820393, fig. 3).
 
+use crate::interp::Table1;
 use crate::units::RAD_PER_S_PER_RPM;
 use crate::vehicle::TorqueConverterDoc;
 
@@ -16,7 +17,7 @@ const K_SR: [f64; 11] = [0.0, 0.3, 0.5, 0.6, 0.7, 0.8, 0.85, 0.9, 0.95, 0.98, 0.
 const K_SHAPE: [f64; 11] = [1.0, 1.0, 1.03, 1.07, 1.15, 1.3, 1.42, 1.7, 2.6, 4.5, 9.0];
 
 /// Torque converter parameters, SI.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct TorqueConverter {
     /// Stall capacity factor, (rad/s)/sqrt(N·m).
     pub stall_k: f64,
@@ -26,7 +27,12 @@ pub struct TorqueConverter {
     pub coupling_speed_ratio: f64,
     /// Vehicle speed above which the lock-up clutch is closed, m/s.
     pub lockup_speed_mps: f64,
+    /// Inverse of SR·K(SR)/sqrt(TR(SR)): speed ratio against ω_t / sqrt(T_t).
+    inverse: Table1,
 }
+
+/// Highest speed ratio the inverse table covers (coupling region).
+const SR_MAX: f64 = 0.99;
 
 /// Operating point of the converter.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -42,12 +48,23 @@ pub struct ConverterPoint {
 impl TorqueConverter {
     /// From the document.
     pub fn from_doc(doc: &TorqueConverterDoc) -> TorqueConverter {
-        TorqueConverter {
+        let mut tc = TorqueConverter {
             stall_k: doc.stall_k_factor_rpm_per_sqrt_nm * RAD_PER_S_PER_RPM,
             stall_torque_ratio: doc.stall_torque_ratio,
             coupling_speed_ratio: doc.coupling_speed_ratio,
             lockup_speed_mps: doc.lockup_speed_kph / 3.6,
-        }
+            inverse: Table1::new(vec![0.0, 1.0], vec![0.0, 1.0]),
+        };
+        // g(SR) increases strictly, so its samples (g, SR) form the inverse table.
+        let n = 200;
+        let (gs, srs): (Vec<f64>, Vec<f64>) = (0..=n)
+            .map(|i| {
+                let sr = SR_MAX * i as f64 / n as f64;
+                (sr * tc.k_factor(sr) / tc.torque_ratio(sr).sqrt(), sr)
+            })
+            .unzip();
+        tc.inverse = Table1::new(gs, srs);
+        tc
     }
 
     /// Capacity factor at speed ratio `sr`, (rad/s)/sqrt(N·m).
@@ -98,26 +115,12 @@ impl TorqueConverter {
         }
     }
 
-    /// Pump speed and torque that deliver `turbine_torque` (> 0) at `turbine_speed` (≥ 0).
-    /// Solves SR·K(SR)/sqrt(TR(SR)) = ω_t / sqrt(T_t) by bisection (the left side increases
-    /// with SR).
+    /// Pump speed and torque that deliver `turbine_torque` (> 0) at `turbine_speed` (≥ 0):
+    /// SR from the inverse of SR·K(SR)/sqrt(TR(SR)) = ω_t / sqrt(T_t) (tabulated once, since
+    /// the left side increases with SR), then T_p = T_t / TR and ω_p = K·sqrt(T_p).
+    #[inline]
     pub fn for_turbine(&self, turbine_speed: f64, turbine_torque: f64) -> ConverterPoint {
-        let target = turbine_speed / turbine_torque.sqrt();
-        let g = |sr: f64| sr * self.k_factor(sr) / self.torque_ratio(sr).sqrt();
-        let (mut lo, mut hi) = (0.0, 0.99);
-        if g(hi) <= target {
-            lo = hi;
-        } else {
-            for _ in 0..30 {
-                let mid = 0.5 * (lo + hi);
-                if g(mid) < target {
-                    lo = mid;
-                } else {
-                    hi = mid;
-                }
-            }
-        }
-        let sr = lo;
+        let sr = self.inverse.eval(turbine_speed / turbine_torque.sqrt());
         let tr = self.torque_ratio(sr);
         let tp = turbine_torque / tr;
         let wp = self.k_factor(sr) * tp.sqrt();
