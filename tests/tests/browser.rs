@@ -36,6 +36,12 @@ fn home_page_shows_urban_mpg_computed_in_the_browser() {
         (10.0..=60.0).contains(&mpg),
         "urban mpg {mpg} is outside 10..=60"
     );
+    // The browser (sim-core in wasm) and the server (sim-core native) must agree.
+    let native = native_urban_mpg();
+    assert!(
+        (mpg - native).abs() <= 0.051,
+        "browser shows {mpg} mpg, the native CLI computes {native:.3} mpg"
+    );
     assert!(
         dom.contains("data-testid=\"arch\""),
         "the architecture picker is missing"
