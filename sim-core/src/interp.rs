@@ -27,11 +27,16 @@ impl Table1 {
         if x >= xs[n - 1] {
             return self.y[n - 1];
         }
-        // Tables here are short (< 32 points): a linear scan beats a binary search.
-        let mut i = 1;
-        while xs[i] < x {
-            i += 1;
-        }
+        // Short tables: a linear scan beats a binary search; long ones: bisect.
+        let i = if n <= 24 {
+            let mut i = 1;
+            while xs[i] < x {
+                i += 1;
+            }
+            i
+        } else {
+            xs.partition_point(|&v| v < x).max(1)
+        };
         let f = (x - xs[i - 1]) / (xs[i] - xs[i - 1]);
         self.y[i - 1] + f * (self.y[i] - self.y[i - 1])
     }
@@ -134,6 +139,13 @@ mod tests {
         assert_eq!(t.eval(0.5), 5.0);
         assert_eq!(t.eval(2.0), 20.0);
         assert_eq!(t.eval(9.0), 30.0);
+        // The bisecting path for long tables agrees with the formula.
+        let xs: Vec<f64> = (0..100).map(|i| i as f64 * 0.5).collect();
+        let ys: Vec<f64> = xs.iter().map(|x| 2.0 * x + 1.0).collect();
+        let long = Table1::new(xs, ys);
+        for x in [0.0, 0.1, 7.25, 33.3, 49.5] {
+            assert!((long.eval(x) - (2.0 * x + 1.0)).abs() < 1e-12, "{x}");
+        }
     }
 
     #[test]
