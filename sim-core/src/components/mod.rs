@@ -1,8 +1,11 @@
 //! Powertrain and vehicle components. Each holds its parameters and pure functions of the
 //! step's speeds and torques; the steppers in [`crate::sim`] own the state.
 
+pub mod battery;
 pub mod chassis;
 pub mod cvt;
 pub mod engine;
+pub mod electric_machine;
 pub mod final_drive;
+pub mod gear_train;
 pub mod torque_converter;
