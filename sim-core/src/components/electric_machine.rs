@@ -1,1 +1,629 @@
-//! (being written)
+//! Electric machine (motor/generator with its inverter): a torque-speed envelope set by the
+//! rated torque, the rated speed and a base-speed ratio, and a loss map scaled in torque and
+//! speed from an ADVISOR base map.
+//!
+//! ## Ratings and envelope
+//! The paper gives every machine's rated power, rated torque and rated speed (sections 3.2-3.6,
+//! Table 2). They fit P_rated = T_rated · ω_rated / k with one constant k per machine type:
+//! 18.3 for the B-ISG (70 N·m, 10000 rpm, 4.0 kW), 18.4 for the mild C-ISG (123 N·m,
+//! 10000 rpm, 7.0 kW), 6.31 for the strong C-ISG (90 N·m, 14000 rpm, 20.9 kW) and 5.26 for the
+//! EVT machines (90 N·m, 14000 rpm, 25.1 kW). So the paper's "rated speed" is the maximum
+//! speed, and ω_base = ω_rated / k is the corner (base) speed of the classic traction
+//! characteristic (its section 4): |T| ≤ T_rated up to ω_base, |T| ≤ P_rated / |ω| from there to
+//! ω_rated, nothing beyond. Keeping k fixed per machine makes torque and speed the sizing
+//! variables, with power following, as in the paper's optimization. The envelope is the same for
+//! motoring and generating and for both directions of rotation; the base maps' own torque curves
+//! (for instance the PM49's −170 N·m generating limit) are not used.
+//!
+//! ## Loss map
+//! Base maps (ADVISOR 2003, see `assets/PROVENANCE.md`): `MC_AC75` (Westinghouse 75 kW
+//! induction machine, 0-10000 rpm, ±271.1 N·m, generating side mirrored) for
+//! [`MachineType::Induction`] and `MC_PM49` (Honda 49 kW permanent-magnet machine,
+//! 0-8500 rpm, −176.4..274.4 N·m, measured motoring and generating efficiencies) for
+//! [`MachineType::PermanentMagnet`].
+//!
+//! Scaling is ADVISOR's (`mc_trq_scale`, `mc_spd_scale`): efficiency at normalized speed
+//! ω / ω_rated and normalized torque T / T_rated is that of the base map at the same normalized
+//! point, with the base map's maximum speed (10000 rpm, 8500 rpm) and peak motoring torque
+//! (271.1 N·m, 274.4 N·m) as its ratings. The loss power then scales by
+//! (T_rated / T_base)·(ω_rated / ω_base).
+//!
+//! The efficiencies are turned into losses once, following each file's `efficiency_convention`:
+//! motoring (T > 0) P_elec = P_mech / η, so L = P_mech (1/η − 1); generating (T < 0)
+//! P_elec = η P_mech, so L = (1 − η) |P_mech|. The zero-torque column and the zero-speed row of the
+//! files are placeholders (no power flows there, so no efficiency is defined); as ADVISOR does
+//! in `MC_PM49.m`, the zero-torque column takes the losses of the first positive-torque column
+//! (spin losses at zero torque) and the zero-speed row those of the first non-zero speed row
+//! (stall copper losses). The losses are then resampled (piecewise bilinearly, which is exact at
+//! the file's points) onto a uniform grid over 0..ω_rated and −T_rated..T_rated with the file's
+//! finest spacing, for O(1) lookup. The PM49 generating data end at −176.4 N·m (0.64 of its
+//! peak torque); beyond, each speed row keeps the efficiency of its last measured column, so the
+//! loss grows in proportion to |T|.
+//!
+//! Negative speed mirrors the map through the origin: L(−ω, −T) = L(ω, T), so forward
+//! motoring and reverse motoring (T < 0, ω < 0) see the same losses.
+
+use crate::error::SimError;
+use crate::interp::Grid2;
+use crate::units::{rpm_to_rad_per_s, RAD_PER_S_PER_RPM};
+use serde::{Deserialize, Serialize};
+use std::sync::OnceLock;
+
+const AC75_MAP_JSON: &str =
+    include_str!("../../../assets/maps/motor_MC_AC75_westinghouse_induction_75kW.json");
+const PM49_MAP_JSON: &str = include_str!("../../../assets/maps/motor_MC_PM49_honda_pm_49kW.json");
+
+/// The machine technology, which selects the base efficiency map.
+#[derive(Serialize, Deserialize, Clone, Debug, PartialEq)]
+#[serde(rename_all = "kebab-case")]
+pub enum MachineType {
+    /// AC induction machine: ADVISOR `MC_AC75` map (Westinghouse, 75 kW).
+    Induction,
+    /// Permanent-magnet synchronous machine: ADVISOR `MC_PM49` map (Honda, 49 kW).
+    PermanentMagnet,
+}
+
+/// Electric machine parameters as the vehicle document gives them.
+#[derive(Serialize, Deserialize, Clone, Debug, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct ElectricMachineDoc {
+    /// Technology (base efficiency map).
+    pub machine_type: MachineType,
+    /// Rated (peak) torque, N·m: the torque limit up to the base speed.
+    pub rated_torque_nm: f64,
+    /// Rated speed, rpm: the paper's rated speed is the maximum speed.
+    pub rated_speed_rpm: f64,
+    /// k = rated speed / base speed; rated power = rated torque · rated speed / k.
+    pub base_speed_ratio: f64,
+    /// Rotor inertia, kg·m².
+    pub rotor_inertia_kg_m2: f64,
+}
+
+fn check(errors: &mut Vec<SimError>, prefix: &str, name: &str, value: f64, lo: f64, hi: f64) {
+    if !(value.is_finite() && value >= lo && value <= hi) {
+        let field = if prefix.is_empty() {
+            name.to_string()
+        } else {
+            format!("{prefix}.{name}")
+        };
+        errors.push(SimError::invalid(field, value, format!("{lo}..={hi}")));
+    }
+}
+
+impl ElectricMachineDoc {
+    /// Every out-of-range field, named `{prefix}.{field}` (just `{field}` for an empty prefix).
+    pub fn validate(&self, prefix: &str) -> Vec<SimError> {
+        let mut e = Vec::new();
+        check(
+            &mut e,
+            prefix,
+            "rated_torque_nm",
+            self.rated_torque_nm,
+            1.0,
+            1000.0,
+        );
+        check(
+            &mut e,
+            prefix,
+            "rated_speed_rpm",
+            self.rated_speed_rpm,
+            1000.0,
+            30000.0,
+        );
+        check(
+            &mut e,
+            prefix,
+            "base_speed_ratio",
+            self.base_speed_ratio,
+            1.0,
+            30.0,
+        );
+        check(
+            &mut e,
+            prefix,
+            "rotor_inertia_kg_m2",
+            self.rotor_inertia_kg_m2,
+            0.0,
+            1.0,
+        );
+        e
+    }
+}
+
+#[derive(Deserialize)]
+struct Nested {
+    values: Vec<Vec<f64>>,
+}
+
+#[derive(Deserialize)]
+struct Indexed {
+    values: Vec<f64>,
+}
+
+#[derive(Deserialize)]
+struct BaseMotorMap {
+    speed_rpm: Vec<f64>,
+    #[serde(rename = "torque_Nm")]
+    torque_nm: Vec<f64>,
+    efficiency: Nested,
+    #[serde(rename = "max_motoring_torque_Nm")]
+    max_motoring_torque_nm: Indexed,
+}
+
+/// A base map's losses on a uniform grid in normalized coordinates: speed s = ω / ω_base over
+/// 0..1, torque q = T / T_base over −1..1, loss as a fraction of T_base·ω_base.
+#[derive(Debug)]
+struct NormalizedLossMap {
+    speed_count: usize,
+    torque_count: usize,
+    /// Row-major: `loss[i * torque_count + j]` at s = i / (speed_count − 1),
+    /// q = −1 + 2 j / (torque_count − 1).
+    loss: Vec<f64>,
+}
+
+/// Index `i` with `xs[i] <= x <= xs[i + 1]` (clamped) and the fraction of the way to `xs[i + 1]`.
+fn bracket(xs: &[f64], x: f64) -> (usize, f64) {
+    let n = xs.len();
+    let mut i = 0;
+    while i + 2 < n && xs[i + 1] < x {
+        i += 1;
+    }
+    let f = ((x - xs[i]) / (xs[i + 1] - xs[i])).clamp(0.0, 1.0);
+    (i, f)
+}
+
+/// Number of uniform points covering `lo..=hi` at least as finely as the finest spacing of `xs`
+/// (the files' axes are rounded to 6 decimals, so a near-integer interval count is taken as one).
+fn uniform_count(xs: &[f64], lo: f64, hi: f64) -> usize {
+    let finest = xs
+        .windows(2)
+        .map(|w| w[1] - w[0])
+        .fold(f64::INFINITY, f64::min);
+    ((hi - lo) / finest - 1e-4).ceil() as usize + 1
+}
+
+impl NormalizedLossMap {
+    fn from_base(map: &BaseMotorMap) -> NormalizedLossMap {
+        let speeds: Vec<f64> = map.speed_rpm.iter().map(|&n| rpm_to_rad_per_s(n)).collect();
+        let torques = &map.torque_nm;
+        let eff = &map.efficiency.values;
+        let (ns, nt) = (speeds.len(), torques.len());
+
+        // Losses at the file's points (see the module docs for the convention).
+        let mut loss: Vec<Vec<f64>> = (0..ns)
+            .map(|i| {
+                (0..nt)
+                    .map(|j| {
+                        let p_mech = torques[j] * speeds[i];
+                        let e = eff[i][j];
+                        let l = if torques[j] > 0.0 {
+                            p_mech * (1.0 / e - 1.0)
+                        } else {
+                            (1.0 - e) * p_mech.abs()
+                        };
+                        l.max(0.0)
+                    })
+                    .collect()
+            })
+            .collect();
+        // Placeholders: zero-torque column, then zero-speed row (ADVISOR's order).
+        if let Some(z) = torques.iter().position(|&t| t == 0.0) {
+            let src = if z + 1 < nt { z + 1 } else { z - 1 };
+            for row in loss.iter_mut() {
+                row[z] = row[src];
+            }
+        }
+        if let Some(z) = speeds.iter().position(|&w| w == 0.0) {
+            let src = if z + 1 < ns { z + 1 } else { z - 1 };
+            loss[z] = loss[src].clone();
+        }
+
+        let w_base = speeds[ns - 1];
+        let t_base = map
+            .max_motoring_torque_nm
+            .values
+            .iter()
+            .copied()
+            .fold(0.0, f64::max);
+        let p_base = w_base * t_base;
+        let s_nodes: Vec<f64> = speeds.iter().map(|w| w / w_base).collect();
+        let q_nodes: Vec<f64> = torques.iter().map(|t| t / t_base).collect();
+        let (q_lo, q_hi) = (q_nodes[0], q_nodes[nt - 1]);
+
+        // Loss (fraction of p_base) along speed row `i` at normalized torque `q`; outside the
+        // measured torques, constant efficiency of the last column (loss ∝ |T|).
+        let row_loss = |i: usize, q: f64| -> f64 {
+            let l = &loss[i];
+            if q < q_lo {
+                l[0] * q / q_lo
+            } else if q > q_hi {
+                l[nt - 1] * q / q_hi
+            } else {
+                let (j, f) = bracket(&q_nodes, q);
+                l[j] + f * (l[j + 1] - l[j])
+            }
+        };
+
+        let speed_count = uniform_count(&s_nodes, 0.0, 1.0);
+        let torque_count = uniform_count(&q_nodes, -1.0, 1.0);
+        let mut out = Vec::with_capacity(speed_count * torque_count);
+        for a in 0..speed_count {
+            let s = a as f64 / (speed_count - 1) as f64;
+            let (i, f) = bracket(&s_nodes, s);
+            for b in 0..torque_count {
+                let q = -1.0 + 2.0 * b as f64 / (torque_count - 1) as f64;
+                let l0 = row_loss(i, q);
+                let l1 = row_loss(i + 1, q);
+                out.push((l0 + f * (l1 - l0)) / p_base);
+            }
+        }
+        NormalizedLossMap {
+            speed_count,
+            torque_count,
+            loss: out,
+        }
+    }
+}
+
+fn parse_base(json: &str) -> BaseMotorMap {
+    // The assets are part of the source tree and checked by tests; failing here is a build defect.
+    serde_json::from_str(json).expect("embedded motor map is valid JSON")
+}
+
+fn base_loss_map(machine_type: &MachineType) -> &'static NormalizedLossMap {
+    static AC75: OnceLock<NormalizedLossMap> = OnceLock::new();
+    static PM49: OnceLock<NormalizedLossMap> = OnceLock::new();
+    match machine_type {
+        MachineType::Induction => {
+            AC75.get_or_init(|| NormalizedLossMap::from_base(&parse_base(AC75_MAP_JSON)))
+        }
+        MachineType::PermanentMagnet => {
+            PM49.get_or_init(|| NormalizedLossMap::from_base(&parse_base(PM49_MAP_JSON)))
+        }
+    }
+}
+
+/// A sized electric machine with its inverter, SI units. Torque and speed are at the machine's
+/// shaft; positive torque at positive speed is motoring.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ElectricMachine {
+    machine_type: MachineType,
+    rated_torque_nm: f64,
+    max_speed: f64,
+    base_speed: f64,
+    rated_power_w: f64,
+    /// Loss power (W) over speed 0..max_speed (rad/s) × torque −T_rated..T_rated (N·m).
+    loss_map: Grid2,
+    /// Rotor inertia, kg·m².
+    pub inertia_kg_m2: f64,
+}
+
+impl ElectricMachine {
+    /// Builds the sized machine from its (validated) document.
+    pub fn from_doc(doc: &ElectricMachineDoc) -> ElectricMachine {
+        let base = base_loss_map(&doc.machine_type);
+        let max_speed = doc.rated_speed_rpm * RAD_PER_S_PER_RPM;
+        let base_speed = max_speed / doc.base_speed_ratio;
+        let t = doc.rated_torque_nm;
+        let p_scale = t * max_speed;
+        let loss_map = Grid2::new(
+            0.0,
+            max_speed / (base.speed_count - 1) as f64,
+            base.speed_count,
+            -t,
+            2.0 * t / (base.torque_count - 1) as f64,
+            base.torque_count,
+            base.loss.iter().map(|l| l * p_scale).collect(),
+        );
+        ElectricMachine {
+            machine_type: doc.machine_type.clone(),
+            rated_torque_nm: t,
+            max_speed,
+            base_speed,
+            rated_power_w: t * base_speed,
+            loss_map,
+            inertia_kg_m2: doc.rotor_inertia_kg_m2,
+        }
+    }
+
+    /// The technology (base map).
+    pub fn machine_type(&self) -> &MachineType {
+        &self.machine_type
+    }
+
+    /// Rated torque, N·m.
+    pub fn rated_torque_nm(&self) -> f64 {
+        self.rated_torque_nm
+    }
+
+    /// Rated power, W: rated torque times base speed.
+    pub fn rated_power_w(&self) -> f64 {
+        self.rated_power_w
+    }
+
+    /// Maximum (the paper's rated) speed, rad/s.
+    pub fn max_speed(&self) -> f64 {
+        self.max_speed
+    }
+
+    /// Base (corner) speed, rad/s: the end of the constant-torque region.
+    pub fn base_speed(&self) -> f64 {
+        self.base_speed
+    }
+
+    /// Torque limit at speed `w` (rad/s, either sign), N·m, ≥ 0; the same for motoring and
+    /// generating: rated torque up to the base speed, rated power / |w| up to the maximum speed,
+    /// zero beyond.
+    #[inline]
+    pub fn max_torque(&self, w: f64) -> f64 {
+        let w = w.abs();
+        if w <= self.base_speed {
+            self.rated_torque_nm
+        } else if w <= self.max_speed {
+            self.rated_power_w / w
+        } else {
+            0.0
+        }
+    }
+
+    /// Loss power (W, ≥ 0) at speed `w` (rad/s) and torque `t` (N·m); outside the envelope the
+    /// map's edge values hold. Negative speed mirrors the map through the origin.
+    #[inline]
+    pub fn loss_w(&self, w: f64, t: f64) -> f64 {
+        if w < 0.0 {
+            self.loss_map.eval(-w, -t)
+        } else {
+            self.loss_map.eval(w, t)
+        }
+    }
+
+    /// Electrical power at the inverter's DC side, W: positive drawn (motoring), negative
+    /// delivered (generating); mechanical power plus loss.
+    #[inline]
+    pub fn electrical_power_w(&self, w: f64, t: f64) -> f64 {
+        t * w + self.loss_w(w, t)
+    }
+
+    /// Efficiency, 0..1: mechanical over electrical power when motoring, electrical over
+    /// mechanical when generating; zero when no power comes out (no mechanical power, or
+    /// generating less than the loss).
+    pub fn efficiency(&self, w: f64, t: f64) -> f64 {
+        let p_mech = t * w;
+        let p_elec = self.electrical_power_w(w, t);
+        if p_mech > 0.0 {
+            p_mech / p_elec
+        } else if p_mech < 0.0 {
+            (p_elec / p_mech).max(0.0)
+        } else {
+            0.0
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::units::rpm_to_rad_per_s as rpm;
+
+    fn doc(machine_type: MachineType, t: f64, n: f64, k: f64) -> ElectricMachineDoc {
+        ElectricMachineDoc {
+            machine_type,
+            rated_torque_nm: t,
+            rated_speed_rpm: n,
+            base_speed_ratio: k,
+            rotor_inertia_kg_m2: 0.03,
+        }
+    }
+
+    fn evt() -> ElectricMachine {
+        ElectricMachine::from_doc(&doc(MachineType::PermanentMagnet, 90.0, 14000.0, 5.26))
+    }
+
+    fn b_isg() -> ElectricMachine {
+        ElectricMachine::from_doc(&doc(MachineType::Induction, 70.0, 10000.0, 18.3))
+    }
+
+    /// Best efficiency over a fine scan of the whole map (the envelope not applied), split into
+    /// motoring and generating.
+    fn peak_efficiencies(m: &ElectricMachine) -> (f64, f64) {
+        let (mut motoring, mut generating) = (0.0f64, 0.0f64);
+        for a in 1..=200 {
+            let w = m.max_speed() * a as f64 / 200.0;
+            for b in 1..=200 {
+                let t = m.rated_torque_nm() * b as f64 / 200.0;
+                motoring = motoring.max(m.efficiency(w, t));
+                generating = generating.max(m.efficiency(w, -t));
+            }
+        }
+        (motoring, generating)
+    }
+
+    #[test]
+    fn envelope_is_rated_torque_then_rated_power_then_nothing() {
+        for m in [evt(), b_isg()] {
+            let (t, p) = (m.rated_torque_nm(), m.rated_power_w());
+            assert_eq!(m.max_torque(0.0), t);
+            assert_eq!(m.max_torque(0.5 * m.base_speed()), t);
+            assert_eq!(m.max_torque(m.base_speed()), t);
+            for f in [1.01, 2.0, 3.5] {
+                let w = m.base_speed() * f;
+                if w <= m.max_speed() {
+                    assert!((m.max_torque(w) * w - p).abs() < 1e-9 * p);
+                    assert_eq!(m.max_torque(-w), m.max_torque(w));
+                }
+            }
+            assert!((m.max_torque(m.max_speed()) * m.max_speed() - p).abs() < 1e-9 * p);
+            assert_eq!(m.max_torque(m.max_speed() * 1.001), 0.0);
+            assert_eq!(m.max_torque(-m.max_speed() * 1.001), 0.0);
+        }
+    }
+
+    #[test]
+    fn the_papers_machines_have_their_rated_powers() {
+        // (type, N·m, rpm, k, paper's kW): B-ISG, mild C-ISG, strong C-ISG, EVT (sections 3.2-3.6).
+        let cases = [
+            (MachineType::Induction, 70.0, 10000.0, 18.3, 4.0),
+            (MachineType::Induction, 123.0, 10000.0, 18.4, 7.0),
+            (MachineType::PermanentMagnet, 90.0, 14000.0, 6.3, 20.9),
+            (MachineType::PermanentMagnet, 90.0, 14000.0, 5.26, 25.1),
+        ];
+        for (ty, t, n, k, kw) in cases {
+            let m = ElectricMachine::from_doc(&doc(ty, t, n, k));
+            let got = m.rated_power_w() / 1000.0;
+            assert!((got - kw).abs() < 0.05, "{t} N·m {n} rpm k {k}: {got} kW");
+            assert!((m.max_speed() - rpm(n)).abs() < 1e-9);
+        }
+    }
+
+    #[test]
+    fn scaling_keeps_the_base_maps_peak_efficiencies() {
+        // MC_PM49: 0.964 motoring, 0.950 generating; MC_AC75: 0.92 both ways.
+        let (mot, gen) = peak_efficiencies(&evt());
+        assert!((mot - 0.964).abs() < 0.002, "PM motoring {mot}");
+        assert!((gen - 0.950).abs() < 0.002, "PM generating {gen}");
+        let (mot, gen) = peak_efficiencies(&b_isg());
+        assert!((mot - 0.92).abs() < 0.002, "AC motoring {mot}");
+        assert!((gen - 0.92).abs() < 0.002, "AC generating {gen}");
+        // The same for a machine of another size.
+        let big =
+            ElectricMachine::from_doc(&doc(MachineType::PermanentMagnet, 162.0, 17500.0, 5.3));
+        let (mot, _) = peak_efficiencies(&big);
+        assert!((mot - 0.964).abs() < 0.002, "scaled PM motoring {mot}");
+    }
+
+    #[test]
+    fn scaled_map_reproduces_a_base_map_point() {
+        // PM49 at 4500 rpm, 117.6 N·m: 0.9639 motoring. Scaled: same normalized point.
+        let m = evt();
+        let w = rpm(4500.0) * 14000.0 / 8500.0;
+        let t = 117.6 * 90.0 / 274.4;
+        assert!(
+            (m.efficiency(w, t) - 0.9639).abs() < 1e-9,
+            "{}",
+            m.efficiency(w, t)
+        );
+        // Generating at 5000 rpm, -98 N·m: 0.9503.
+        let w = rpm(5000.0) * 14000.0 / 8500.0;
+        let t = -98.0 * 90.0 / 274.4;
+        assert!(
+            (m.efficiency(w, t) - 0.9503).abs() < 1e-9,
+            "{}",
+            m.efficiency(w, t)
+        );
+    }
+
+    #[test]
+    fn loss_is_never_negative() {
+        for m in [evt(), b_isg()] {
+            for a in -60..=60 {
+                let w = m.max_speed() * a as f64 / 50.0;
+                for b in -60..=60 {
+                    let t = m.rated_torque_nm() * b as f64 / 50.0;
+                    let l = m.loss_w(w, t);
+                    assert!(l.is_finite() && l >= 0.0, "{w} {t}: {l}");
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn loss_scales_with_size() {
+        let small = evt();
+        let twice_torque =
+            ElectricMachine::from_doc(&doc(MachineType::PermanentMagnet, 180.0, 14000.0, 5.26));
+        let faster =
+            ElectricMachine::from_doc(&doc(MachineType::PermanentMagnet, 90.0, 21000.0, 5.26));
+        for (s, q) in [
+            (0.1, 0.5),
+            (0.3, -0.8),
+            (0.62, 0.13),
+            (0.9, 0.0),
+            (0.0, 1.0),
+        ] {
+            let l = small.loss_w(s * small.max_speed(), q * 90.0);
+            let l2 = twice_torque.loss_w(s * twice_torque.max_speed(), q * 180.0);
+            let l3 = faster.loss_w(s * faster.max_speed(), q * 90.0);
+            assert!(
+                (l2 - 2.0 * l).abs() < 1e-9 * l.max(1.0),
+                "{s} {q}: {l} {l2}"
+            );
+            assert!(
+                (l3 - 1.5 * l).abs() < 1e-9 * l.max(1.0),
+                "{s} {q}: {l} {l3}"
+            );
+        }
+    }
+
+    #[test]
+    fn generating_returns_less_than_it_takes_and_motoring_draws_more() {
+        for m in [evt(), b_isg()] {
+            for a in 1..=20 {
+                let w = m.max_speed() * a as f64 / 20.0;
+                for b in 1..=10 {
+                    let t = m.max_torque(w) * b as f64 / 10.0;
+                    let p_mech = t * w;
+                    assert!(m.electrical_power_w(w, t) > p_mech);
+                    let p_gen = m.electrical_power_w(w, -t);
+                    assert!(p_gen > -p_mech, "{w} {t}: {p_gen} vs {}", -p_mech);
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn reverse_rotation_mirrors_the_map() {
+        let m = evt();
+        for (w, t) in [(300.0, 40.0), (800.0, -20.0), (50.0, 90.0)] {
+            assert_eq!(m.loss_w(-w, -t), m.loss_w(w, t));
+            assert_eq!(m.efficiency(-w, -t), m.efficiency(w, t));
+        }
+    }
+
+    #[test]
+    fn zero_torque_and_zero_speed_take_the_adjacent_losses() {
+        // ADVISOR's placeholder rule: spinning unloaded costs the first positive-torque column's
+        // loss (PM49: 19.6 N·m), stalled the first non-zero speed row's (500 rpm).
+        let m = evt();
+        let k_t = 90.0 / 274.4;
+        let k_w = 14000.0 / 8500.0;
+        let w = rpm(4000.0) * k_w;
+        assert!((m.loss_w(w, 0.0) - m.loss_w(w, 19.6 * k_t)).abs() < 1e-9);
+        assert!(m.loss_w(w, 0.0) > 0.0);
+        let t = 78.4 * k_t;
+        assert!((m.loss_w(0.0, t) - m.loss_w(rpm(500.0) * k_w, t)).abs() < 1e-9);
+    }
+
+    #[test]
+    fn documents_validate_and_parse() {
+        let d = doc(MachineType::Induction, 70.0, 10000.0, 18.3);
+        assert!(d.validate("hybrid.traction_machine").is_empty());
+        let bad = ElectricMachineDoc {
+            rated_torque_nm: 0.5,
+            rated_speed_rpm: 40000.0,
+            base_speed_ratio: f64::NAN,
+            rotor_inertia_kg_m2: -1.0,
+            ..d.clone()
+        };
+        let fields: Vec<String> = bad
+            .validate("m")
+            .iter()
+            .filter_map(|e| e.field().map(str::to_string))
+            .collect();
+        assert_eq!(
+            fields,
+            [
+                "m.rated_torque_nm",
+                "m.rated_speed_rpm",
+                "m.base_speed_ratio",
+                "m.rotor_inertia_kg_m2"
+            ]
+        );
+        let json =
+            serde_json::to_string(&doc(MachineType::PermanentMagnet, 90.0, 14000.0, 5.26)).unwrap();
+        assert!(json.contains("\"permanent-magnet\""), "{json}");
+        let back: ElectricMachineDoc = serde_json::from_str(&json).unwrap();
+        assert_eq!(back.machine_type, MachineType::PermanentMagnet);
+        let extra = json.replace('}', ",\"mass_kg\":3}");
+        assert!(serde_json::from_str::<ElectricMachineDoc>(&extra).is_err());
+    }
+}
