@@ -1,1 +1,415 @@
-//! (being written)
+//! Battery pack: an internal-resistance (R_int) model built from a NiMH module map and scaled to
+//! the pack's nominal voltage and capacity.
+//!
+//! ## Model
+//! The pack is an open-circuit voltage V_oc(SOC) behind a resistance R(SOC), one value for
+//! discharge and one for charge. With current I (positive discharging) the terminal power is
+//! P = V_oc·I − R·I², the chemical power V_oc·I and the internal loss R·I², which is the paper's
+//! battery loss (its eq. 8). For a demanded terminal power the current is the smaller root of
+//! R·I² − V_oc·I + P = 0, written I = 2P / (V_oc + sqrt(V_oc² − 4RP)) so that it stays accurate at
+//! small P; there is none when P > V_oc² / 4R, the most the pack can deliver (matched load).
+//!
+//! ## Data and scaling
+//! Base data: ADVISOR's `ESS_NIMH6`, a Panasonic spiral-wound NiMH module (6 cells, 7.2 V
+//! nominal, 6.5 Ah rated, as in the 2000 Honda Insight and the 1998 Prius), open-circuit voltage
+//! and charge/discharge resistance against SOC at 25 °C from NREL HPPC tests (see
+//! `assets/PROVENANCE.md`). A pack of nominal voltage V_nom and capacity C is n_s = V_nom / 7.2 V
+//! modules in series and n_p = C / 6.5 Ah strings in parallel:
+//! V_oc,pack = n_s·V_oc,module, R_pack = R_module·n_s / n_p. Both counts may be fractional: a
+//! fractional n_s is a whole number of 1.2 V cells (the paper's 42 V is 35 cells, 5.83 modules;
+//! 300 V is 250 cells, 41.67 modules), and a fractional n_p stands for cells of a different
+//! capacity with the same resistance-capacity product. The capacity is the rated one given in
+//! the document (the module file also lists 6.0 Ah measured at 6.5 A; the paper rates its
+//! packs, so the rating is used).
+//!
+//! Coulombic efficiency is taken as 1 (the file gives 0.905): the paper counts the battery's
+//! loss as I²R only (eq. 8), and an energy audit closes only if every loss is a power; a charge
+//! inefficiency would be a loss of stored charge that eq. 8 does not see.
+//!
+//! The pack's power limits from the document are carried as data (magnitudes, W) for the
+//! energy management to apply; the functions here do not clip to them.
+
+use crate::error::SimError;
+use crate::interp::{Table1, UniformTable1};
+use serde::{Deserialize, Serialize};
+use std::sync::OnceLock;
+
+const NIMH_MAP_JSON: &str =
+    include_str!("../../../assets/maps/battery_ESS_NIMH6_panasonic_nimh_module.json");
+/// Nominal voltage of the base module (6 cells × 1.2 V), V.
+pub const MODULE_NOMINAL_VOLTAGE_V: f64 = 7.2;
+/// Rated capacity of the base module, A·h.
+pub const MODULE_RATED_CAPACITY_AH: f64 = 6.5;
+/// Temperature of the base data used, °C.
+const DATA_TEMPERATURE_C: f64 = 25.0;
+
+/// Battery pack parameters as the vehicle document gives them.
+#[derive(Serialize, Deserialize, Clone, Debug, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct BatteryDoc {
+    /// Nominal voltage, V.
+    pub nominal_voltage_v: f64,
+    /// Rated capacity, A·h.
+    pub capacity_ah: f64,
+    /// Largest charging power at the terminals (magnitude), W.
+    pub max_charge_power_w: f64,
+    /// Largest discharging power at the terminals, W.
+    pub max_discharge_power_w: f64,
+}
+
+fn check(errors: &mut Vec<SimError>, prefix: &str, name: &str, value: f64, lo: f64, hi: f64) {
+    if !(value.is_finite() && value >= lo && value <= hi) {
+        let field = if prefix.is_empty() {
+            name.to_string()
+        } else {
+            format!("{prefix}.{name}")
+        };
+        errors.push(SimError::invalid(field, value, format!("{lo}..={hi}")));
+    }
+}
+
+impl BatteryDoc {
+    /// Every out-of-range field, named `{prefix}.{field}` (just `{field}` for an empty prefix).
+    pub fn validate(&self, prefix: &str) -> Vec<SimError> {
+        let mut e = Vec::new();
+        check(
+            &mut e,
+            prefix,
+            "nominal_voltage_v",
+            self.nominal_voltage_v,
+            6.0,
+            1000.0,
+        );
+        check(&mut e, prefix, "capacity_ah", self.capacity_ah, 0.5, 500.0);
+        check(
+            &mut e,
+            prefix,
+            "max_charge_power_w",
+            self.max_charge_power_w,
+            100.0,
+            500_000.0,
+        );
+        check(
+            &mut e,
+            prefix,
+            "max_discharge_power_w",
+            self.max_discharge_power_w,
+            100.0,
+            500_000.0,
+        );
+        e
+    }
+}
+
+#[derive(Deserialize)]
+struct NimhMap {
+    soc: Vec<f64>,
+    #[serde(rename = "temperature_C")]
+    temperature_c: Vec<f64>,
+    module: NimhModule,
+}
+
+#[derive(Deserialize)]
+struct NimhModule {
+    #[serde(rename = "ocv_V")]
+    ocv_v: Vec<Vec<f64>>,
+    r_discharge_ohm: Vec<Vec<f64>>,
+    r_charge_ohm: Vec<Vec<f64>>,
+}
+
+/// The module's curves at 25 °C: (SOC, OCV V, R_dis Ω, R_chg Ω).
+struct ModuleCurves {
+    soc: Vec<f64>,
+    ocv_v: Vec<f64>,
+    r_discharge_ohm: Vec<f64>,
+    r_charge_ohm: Vec<f64>,
+}
+
+fn module_curves() -> &'static ModuleCurves {
+    static CURVES: OnceLock<ModuleCurves> = OnceLock::new();
+    CURVES.get_or_init(|| {
+        // The asset is part of the source tree and checked by tests; failing here is a build defect.
+        let map: NimhMap =
+            serde_json::from_str(NIMH_MAP_JSON).expect("embedded ESS_NIMH6 map is valid JSON");
+        let k = map
+            .temperature_c
+            .iter()
+            .position(|&t| t == DATA_TEMPERATURE_C)
+            .expect("ESS_NIMH6 has 25 °C data");
+        ModuleCurves {
+            soc: map.soc,
+            ocv_v: map.module.ocv_v[k].clone(),
+            r_discharge_ohm: map.module.r_discharge_ohm[k].clone(),
+            r_charge_ohm: map.module.r_charge_ohm[k].clone(),
+        }
+    })
+}
+
+/// A scaled battery pack, SI units. Current is positive when discharging.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Battery {
+    ocv_v: UniformTable1,
+    r_discharge_ohm: UniformTable1,
+    r_charge_ohm: UniformTable1,
+    capacity_coulombs: f64,
+    series_modules: f64,
+    parallel_strings: f64,
+    /// Nominal voltage, V.
+    pub nominal_voltage_v: f64,
+    /// Largest charging power at the terminals (magnitude), W.
+    pub max_charge_power_w: f64,
+    /// Largest discharging power at the terminals, W.
+    pub max_discharge_power_w: f64,
+}
+
+/// Samples a module curve on a uniform SOC grid (the file's SOC points are uniform, 0..1 by 0.1,
+/// so this reproduces it exactly) scaled by `factor`.
+fn pack_curve(soc: &[f64], values: &[f64], factor: f64) -> UniformTable1 {
+    let table = Table1::new(soc.to_vec(), values.iter().map(|v| v * factor).collect());
+    let n = soc.len();
+    UniformTable1::sample(soc[0], soc[n - 1], n, |s| table.eval(s))
+}
+
+impl Battery {
+    /// Builds the pack from its (validated) document.
+    pub fn from_doc(doc: &BatteryDoc) -> Battery {
+        let m = module_curves();
+        let n_s = doc.nominal_voltage_v / MODULE_NOMINAL_VOLTAGE_V;
+        let n_p = doc.capacity_ah / MODULE_RATED_CAPACITY_AH;
+        Battery {
+            ocv_v: pack_curve(&m.soc, &m.ocv_v, n_s),
+            r_discharge_ohm: pack_curve(&m.soc, &m.r_discharge_ohm, n_s / n_p),
+            r_charge_ohm: pack_curve(&m.soc, &m.r_charge_ohm, n_s / n_p),
+            capacity_coulombs: doc.capacity_ah * 3600.0,
+            series_modules: n_s,
+            parallel_strings: n_p,
+            nominal_voltage_v: doc.nominal_voltage_v,
+            max_charge_power_w: doc.max_charge_power_w,
+            max_discharge_power_w: doc.max_discharge_power_w,
+        }
+    }
+
+    /// Capacity, C (A·s).
+    pub fn capacity_coulombs(&self) -> f64 {
+        self.capacity_coulombs
+    }
+
+    /// Modules in series (V_nom / 7.2 V; may be fractional).
+    pub fn series_modules(&self) -> f64 {
+        self.series_modules
+    }
+
+    /// Module strings in parallel (capacity / 6.5 A·h; may be fractional).
+    pub fn parallel_strings(&self) -> f64 {
+        self.parallel_strings
+    }
+
+    /// Largest charging power at the terminals (magnitude), W.
+    pub fn max_charge_power_w(&self) -> f64 {
+        self.max_charge_power_w
+    }
+
+    /// Largest discharging power at the terminals, W.
+    pub fn max_discharge_power_w(&self) -> f64 {
+        self.max_discharge_power_w
+    }
+
+    /// Open-circuit voltage at `soc` (0..1, clamped), V.
+    #[inline]
+    pub fn ocv_v(&self, soc: f64) -> f64 {
+        self.ocv_v.eval(soc)
+    }
+
+    /// Internal resistance at `soc`, Ω: the charge resistance when `charging`, else discharge.
+    #[inline]
+    pub fn resistance_ohm(&self, soc: f64, charging: bool) -> f64 {
+        if charging {
+            self.r_charge_ohm.eval(soc)
+        } else {
+            self.r_discharge_ohm.eval(soc)
+        }
+    }
+
+    /// Current (A, positive discharging) that gives terminal power `p_w` (W, positive
+    /// discharging, negative charging) at `soc`; `None` when the pack cannot deliver that power
+    /// (V_oc² < 4·R·P). The power limits are not applied here.
+    #[inline]
+    pub fn current_for_terminal_power(&self, soc: f64, p_w: f64) -> Option<f64> {
+        let v = self.ocv_v(soc);
+        let r = self.resistance_ohm(soc, p_w < 0.0);
+        let discriminant = v * v - 4.0 * r * p_w;
+        if discriminant < 0.0 {
+            None
+        } else {
+            Some(2.0 * p_w / (v + discriminant.sqrt()))
+        }
+    }
+
+    /// The most terminal power the pack can deliver at `soc` (matched load, V_oc² / 4R), W.
+    pub fn deliverable_power_w(&self, soc: f64) -> f64 {
+        let v = self.ocv_v(soc);
+        v * v / (4.0 * self.resistance_ohm(soc, false))
+    }
+
+    /// Terminal voltage at `soc` with `current` (A, positive discharging), V.
+    #[inline]
+    pub fn terminal_voltage_v(&self, soc: f64, current: f64) -> f64 {
+        self.ocv_v(soc) - self.resistance_ohm(soc, current < 0.0) * current
+    }
+
+    /// Internal (I²R) loss at `soc` with `current`, W: the paper's battery loss (eq. 8).
+    #[inline]
+    pub fn internal_loss_w(&self, soc: f64, current: f64) -> f64 {
+        self.resistance_ohm(soc, current < 0.0) * current * current
+    }
+
+    /// Chemical power V_oc·I at `soc` with `current`, W (positive when discharging): terminal
+    /// power plus internal loss.
+    #[inline]
+    pub fn chemical_power_w(&self, soc: f64, current: f64) -> f64 {
+        self.ocv_v(soc) * current
+    }
+
+    /// SOC after `dt` seconds at `current` (A, positive discharging), coulombic efficiency 1.
+    /// Not clamped: keeping SOC in its window is the energy management's job.
+    #[inline]
+    pub fn soc_after(&self, soc: f64, current: f64, dt: f64) -> f64 {
+        soc - current * dt / self.capacity_coulombs
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The paper's packs: B-ISG, mild C-ISG, strong hybrids (sections 3.2-3.6).
+    fn packs() -> [Battery; 3] {
+        [
+            (36.0, 20.0, 4700.0, 8400.0),
+            (42.0, 55.0, 8000.0, 12000.0),
+            (300.0, 6.5, 20000.0, 28000.0),
+        ]
+        .map(|(v, ah, chg, dis)| {
+            Battery::from_doc(&BatteryDoc {
+                nominal_voltage_v: v,
+                capacity_ah: ah,
+                max_charge_power_w: chg,
+                max_discharge_power_w: dis,
+            })
+        })
+    }
+
+    #[test]
+    fn open_circuit_voltage_is_near_nominal_mid_window() {
+        for b in packs() {
+            let v = b.ocv_v(0.6);
+            let rel = v / b.nominal_voltage_v - 1.0;
+            assert!(rel.abs() < 0.10, "{} V pack: {v} V", b.nominal_voltage_v);
+            // OCV rises with SOC.
+            assert!(b.ocv_v(0.68) > b.ocv_v(0.52));
+        }
+    }
+
+    #[test]
+    fn pack_scales_the_module() {
+        let [_, _, strong] = packs();
+        // 300 V / 6.5 Ah: 41.67 modules of one string; module at SOC 0.5: 7.6909 V, 0.0268 Ω
+        // discharge, 0.0196 Ω charge.
+        let n_s = 300.0 / 7.2;
+        assert!((strong.series_modules() - n_s).abs() < 1e-12);
+        assert!((strong.parallel_strings() - 1.0).abs() < 1e-12);
+        assert!((strong.ocv_v(0.5) - 7.6909 * n_s).abs() < 1e-9);
+        assert!((strong.resistance_ohm(0.5, false) - 0.0268 * n_s).abs() < 1e-9);
+        assert!((strong.resistance_ohm(0.5, true) - 0.0196 * n_s).abs() < 1e-9);
+        assert!((strong.capacity_coulombs() - 6.5 * 3600.0).abs() < 1e-9);
+        let [b_isg, _, _] = packs();
+        // 36 V / 20 Ah: 5 modules in series, 20 / 6.5 strings.
+        let r = 0.0268 * 5.0 / (20.0 / 6.5);
+        assert!((b_isg.resistance_ohm(0.5, false) - r).abs() < 1e-12);
+    }
+
+    #[test]
+    fn current_for_terminal_power_inverts_and_energy_balances() {
+        for b in packs() {
+            for soc in [0.52, 0.6, 0.68] {
+                for p in [-20000.0, -4000.0, -100.0, 0.0, 1.0, 2000.0, 8000.0] {
+                    let Some(i) = b.current_for_terminal_power(soc, p) else {
+                        assert!(p > b.deliverable_power_w(soc), "{p} W at {soc}");
+                        continue;
+                    };
+                    assert_eq!(i < 0.0, p < 0.0, "{p} W: {i} A");
+                    let terminal = b.terminal_voltage_v(soc, i) * i;
+                    assert!(
+                        (terminal - p).abs() < 1e-9 * p.abs().max(1.0),
+                        "{p}: {terminal}"
+                    );
+                    let chemical = b.chemical_power_w(soc, i);
+                    let loss = b.internal_loss_w(soc, i);
+                    assert!(loss >= 0.0);
+                    assert!((chemical - (terminal + loss)).abs() < 1e-9 * chemical.abs().max(1.0));
+                    // Charging uses R_chg, discharging R_dis.
+                    let r = b.resistance_ohm(soc, p < 0.0);
+                    assert!((loss - r * i * i).abs() < 1e-12 * loss.max(1.0));
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn no_current_beyond_what_the_pack_can_deliver() {
+        for b in packs() {
+            let p_max = b.deliverable_power_w(0.6);
+            assert!(b.current_for_terminal_power(0.6, p_max * 0.999).is_some());
+            assert!(b.current_for_terminal_power(0.6, p_max * 1.001).is_none());
+            // Charging always has a solution.
+            assert!(b.current_for_terminal_power(0.6, -10.0 * p_max).is_some());
+        }
+    }
+
+    #[test]
+    fn soc_moves_the_right_way() {
+        let [_, _, b] = packs();
+        let discharge = b.current_for_terminal_power(0.6, 10000.0).unwrap();
+        let charge = b.current_for_terminal_power(0.6, -10000.0).unwrap();
+        let down = b.soc_after(0.6, discharge, 1.0);
+        let up = b.soc_after(0.6, charge, 1.0);
+        assert!(down < 0.6 && up > 0.6);
+        // One ampere-hour out of 6.5: SOC falls by 1/6.5.
+        assert!((b.soc_after(0.6, 1.0, 3600.0) - (0.6 - 1.0 / 6.5)).abs() < 1e-12);
+        assert_eq!(b.soc_after(0.6, 0.0, 10.0), 0.6);
+    }
+
+    #[test]
+    fn documents_validate() {
+        let good = BatteryDoc {
+            nominal_voltage_v: 300.0,
+            capacity_ah: 6.5,
+            max_charge_power_w: 20000.0,
+            max_discharge_power_w: 28000.0,
+        };
+        assert!(good.validate("hybrid.battery").is_empty());
+        let bad = BatteryDoc {
+            nominal_voltage_v: 2.0,
+            capacity_ah: 1000.0,
+            max_charge_power_w: 50.0,
+            max_discharge_power_w: f64::INFINITY,
+        };
+        let fields: Vec<String> = bad
+            .validate("b")
+            .iter()
+            .filter_map(|e| e.field().map(str::to_string))
+            .collect();
+        assert_eq!(
+            fields,
+            [
+                "b.nominal_voltage_v",
+                "b.capacity_ah",
+                "b.max_charge_power_w",
+                "b.max_discharge_power_w"
+            ]
+        );
+        let json = serde_json::to_string(&good).unwrap();
+        assert_eq!(serde_json::from_str::<BatteryDoc>(&json).unwrap(), good);
+        assert!(serde_json::from_str::<BatteryDoc>(&json.replace('}', ",\"x\":1}")).is_err());
+    }
+}
