@@ -1,13 +1,16 @@
-//! Preset vehicles: the paper's base vehicle (section 3.1) and, later, its hybrids.
+//! Preset vehicles: the paper's base vehicle (section 3.1) and its five hybrids (3.2-3.6).
 //!
 //! Values the paper gives are marked "paper". Every other value is a calibration choice within
 //! the range a public source supports, with the source beside it. The conventional calibration
 //! is frozen: the hybrid presets reuse it unchanged.
 
 use crate::architectures::ArchId;
-use crate::error::{Result, SimError};
+use crate::components::battery::BatteryDoc;
+use crate::components::electric_machine::{ElectricMachineDoc, MachineType};
+use crate::error::Result;
 use crate::vehicle::{
-    ColdStartDoc, CvtDoc, EngineDoc, FinalDriveDoc, TorqueConverterDoc, VehicleDoc,
+    ColdStartDoc, ControlDoc, CvtDoc, EngineDoc, EvtDoc, FinalDriveDoc, HybridDoc,
+    TorqueConverterDoc, VehicleDoc,
 };
 
 /// The paper's conventional base vehicle: 1588 kg FWD compact SUV, 2.2 L I4, CVT, 4.98 final drive.
@@ -107,17 +110,231 @@ pub fn conventional() -> VehicleDoc {
             initial_fuel_penalty_fraction: 0.4,
             warm_up_time_constant_s: 180.0,
         },
+        hybrid: None,
     }
+}
+
+/// The paper's energy management: weights of eq. 4 and the SOC window of eqs. 14-16.
+pub fn paper_control() -> ControlDoc {
+    ControlDoc {
+        weight_engine: 1.0,
+        weight_machine: 1.0,
+        weight_transmission: 1.0,
+        weight_battery: 1.0,
+        weight_recharge_base_urban: 1.70,
+        weight_recharge_base_highway: 1.97,
+        weight_recharge_slope: -3.0,
+        soc_min: 0.52,
+        soc_max: 0.68,
+        soc_target: 0.60,
+        soc_initial: 0.60,
+    }
+}
+
+/// A machine of the paper: rated torque (N·m) and speed (rpm) with the speed ratio k that
+/// makes P = T·ω_rated/k its rated power.
+fn machine(
+    machine_type: MachineType,
+    torque_nm: f64,
+    speed_rpm: f64,
+    rated_power_w: f64,
+    rotor_inertia_kg_m2: f64,
+) -> ElectricMachineDoc {
+    let k = torque_nm * crate::units::rpm_to_rad_per_s(speed_rpm) / rated_power_w;
+    ElectricMachineDoc {
+        machine_type,
+        rated_torque_nm: torque_nm,
+        rated_speed_rpm: speed_rpm,
+        base_speed_ratio: k,
+        rotor_inertia_kg_m2,
+    }
+}
+
+fn hybrid_of(arch: ArchId, name: &str, mass_kg: f64, hybrid: HybridDoc) -> VehicleDoc {
+    let mut doc = conventional();
+    doc.name = name.into();
+    doc.architecture = arch;
+    doc.mass_kg = mass_kg;
+    doc.hybrid = Some(hybrid);
+    doc
+}
+
+// Rotor inertias the paper omits: ISG rotors of 4-10 kW about 0.02-0.05 kg·m² (ADVISOR
+// MC_PM49: 0.0507 kg·m² at 49 kW); scaled down with rated torque.
+const ISG_ROTOR_INERTIA_KG_M2: f64 = 0.02;
+const STRONG_ROTOR_INERTIA_KG_M2: f64 = 0.03;
+
+/// Section 3.2: B-ISG mild hybrid, 1688 kg; induction machine 4.0 kW, 10000 rpm, 70 N·m on a
+/// 1.60 belt; battery 36 V, 20 Ah, 4.7 kW charge / 8.4 kW discharge.
+pub fn b_isg() -> VehicleDoc {
+    hybrid_of(
+        ArchId::BIsg,
+        "Liao et al. B-ISG mild hybrid",
+        1688.0,
+        HybridDoc {
+            traction_machine: machine(
+                MachineType::Induction,
+                70.0,
+                10000.0,
+                4000.0,
+                ISG_ROTOR_INERTIA_KG_M2,
+            ),
+            generator: None,
+            machine_ratio: 1.60,
+            // Poly-V accessory belt drives: 95-98 % (Gates belt drive design manuals).
+            machine_coupling_efficiency: 0.96,
+            battery: BatteryDoc {
+                nominal_voltage_v: 36.0,
+                capacity_ah: 20.0,
+                max_charge_power_w: 4700.0,
+                max_discharge_power_w: 8400.0,
+            },
+            evt: None,
+            control: paper_control(),
+        },
+    )
+}
+
+/// Section 3.3: crankshaft ISG mild hybrid, 1688 kg; induction machine 7.0 kW, 10000 rpm,
+/// 123 N·m on the crank; battery 42 V, 55 Ah, 8 / 12 kW.
+pub fn mild_c_isg() -> VehicleDoc {
+    hybrid_of(
+        ArchId::MildCIsg,
+        "Liao et al. mild C-ISG hybrid",
+        1688.0,
+        HybridDoc {
+            traction_machine: machine(
+                MachineType::Induction,
+                123.0,
+                10000.0,
+                7000.0,
+                ISG_ROTOR_INERTIA_KG_M2,
+            ),
+            generator: None,
+            machine_ratio: 1.0,
+            machine_coupling_efficiency: 1.0,
+            battery: BatteryDoc {
+                nominal_voltage_v: 42.0,
+                capacity_ah: 55.0,
+                max_charge_power_w: 8000.0,
+                max_discharge_power_w: 12000.0,
+            },
+            evt: None,
+            control: paper_control(),
+        },
+    )
+}
+
+fn strong_battery() -> BatteryDoc {
+    BatteryDoc {
+        nominal_voltage_v: 300.0,
+        capacity_ah: 6.5,
+        max_charge_power_w: 20000.0,
+        max_discharge_power_w: 28000.0,
+    }
+}
+
+/// Section 3.4: strong C-ISG, 1738 kg; starting clutch instead of the converter; machine
+/// 20.9 kW, 14000 rpm, 90 N·m on the CVT input; battery 300 V, 6.5 Ah, 20 / 28 kW.
+pub fn strong_c_isg() -> VehicleDoc {
+    let mut doc = hybrid_of(
+        ArchId::StrongCIsg,
+        "Liao et al. strong C-ISG hybrid",
+        1738.0,
+        HybridDoc {
+            traction_machine: machine(
+                MachineType::PermanentMagnet,
+                90.0,
+                14000.0,
+                20900.0,
+                STRONG_ROTOR_INERTIA_KG_M2,
+            ),
+            generator: None,
+            machine_ratio: 1.0,
+            machine_coupling_efficiency: 1.0,
+            battery: strong_battery(),
+            evt: None,
+            control: paper_control(),
+        },
+    );
+    doc.torque_converter = None;
+    doc
+}
+
+fn evt_machine() -> ElectricMachineDoc {
+    machine(
+        MachineType::PermanentMagnet,
+        90.0,
+        14000.0,
+        25100.0,
+        STRONG_ROTOR_INERTIA_KG_M2,
+    )
+}
+
+/// Section 3.5: one-mode (input split) EVT; two machines 25.1 kW, 14000 rpm, 90 N·m; motor on
+/// the ring through 2.21; battery as the strong C-ISG. The paper omits the ring/sun ratio and
+/// the mass: ring/sun 2.6 (78/30 teeth, the Toyota Hybrid System's power-split set) and
+/// 1738 kg (the strong C-ISG's +150 kg of hybrid components).
+pub fn one_mode_evt() -> VehicleDoc {
+    let mut doc = hybrid_of(
+        ArchId::OneModeEvt,
+        "Liao et al. one-mode EVT",
+        1738.0,
+        HybridDoc {
+            traction_machine: evt_machine(),
+            generator: Some(evt_machine()),
+            machine_ratio: 1.0,
+            machine_coupling_efficiency: 1.0,
+            battery: strong_battery(),
+            evt: Some(EvtDoc {
+                ring_over_sun: vec![2.6],
+                motor_reduction_ratio: 2.21,
+                // Planetary and transfer gears, mesh and spin: 97 % (Naunheimer et al., sec. 3.4).
+                gear_efficiency: 0.97,
+            }),
+            control: paper_control(),
+        },
+    );
+    doc.torque_converter = None;
+    doc
+}
+
+/// Section 3.6: two-mode (compound split) EVT; two machines 25.1 kW, 14000 rpm, 90 N·m;
+/// ring/sun 1.9545 and 2.6923 (see architectures::evt for the lever topology); mass as the
+/// one-mode EVT (the paper omits it).
+pub fn two_mode_evt() -> VehicleDoc {
+    let mut doc = hybrid_of(
+        ArchId::TwoModeEvt,
+        "Liao et al. two-mode EVT",
+        1738.0,
+        HybridDoc {
+            traction_machine: evt_machine(),
+            generator: Some(evt_machine()),
+            machine_ratio: 1.0,
+            machine_coupling_efficiency: 1.0,
+            battery: strong_battery(),
+            evt: Some(EvtDoc {
+                ring_over_sun: vec![1.9545, 2.6923],
+                motor_reduction_ratio: 1.0,
+                gear_efficiency: 0.97,
+            }),
+            control: paper_control(),
+        },
+    );
+    doc.torque_converter = None;
+    doc
 }
 
 /// The preset document for an architecture.
 pub fn preset(arch: ArchId) -> Result<VehicleDoc> {
-    match arch {
-        ArchId::Conventional => Ok(conventional()),
-        other => Err(SimError::Unsupported {
-            what: format!("architecture `{other}` (hybrid models are not built yet)"),
-        }),
-    }
+    Ok(match arch {
+        ArchId::Conventional => conventional(),
+        ArchId::BIsg => b_isg(),
+        ArchId::MildCIsg => mild_c_isg(),
+        ArchId::StrongCIsg => strong_c_isg(),
+        ArchId::OneModeEvt => one_mode_evt(),
+        ArchId::TwoModeEvt => two_mode_evt(),
+    })
 }
 
 #[cfg(test)]

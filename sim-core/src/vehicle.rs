@@ -6,6 +6,8 @@
 //! and reused unchanged by the hybrids.
 
 use crate::architectures::ArchId;
+use crate::components::battery::BatteryDoc;
+use crate::components::electric_machine::ElectricMachineDoc;
 use crate::error::{Result, SimError};
 use serde::{Deserialize, Serialize};
 
@@ -51,6 +53,72 @@ pub struct VehicleDoc {
     pub torque_converter: Option<TorqueConverterDoc>,
     /// FTP-75 bag 1 cold-start model.
     pub cold_start: ColdStartDoc,
+    /// Hybrid components and energy management (absent for the conventional vehicle).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub hybrid: Option<HybridDoc>,
+}
+
+/// The electric side of a hybrid: machines, battery, coupling and energy management.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct HybridDoc {
+    /// The traction machine the optimizer sizes (ISG, or MG2 of an EVT).
+    pub traction_machine: ElectricMachineDoc,
+    /// The EVTs' second machine (MG1, on the sun gear); absent for single-machine hybrids.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub generator: Option<ElectricMachineDoc>,
+    /// ISGs: machine speed over crankshaft speed (belt 1.60, crank 1.00); strong C-ISG:
+    /// machine speed over CVT input speed (1.00).
+    pub machine_ratio: f64,
+    /// Efficiency of the machine's coupling (belt drive), 0..1.
+    pub machine_coupling_efficiency: f64,
+    /// Battery pack.
+    pub battery: BatteryDoc,
+    /// EVT gear sets (absent for the parallel hybrids).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub evt: Option<EvtDoc>,
+    /// Energy management.
+    pub control: ControlDoc,
+}
+
+/// Planetary gear sets of an electric variable transmission.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct EvtDoc {
+    /// Ring over sun teeth of each planetary gear set used.
+    pub ring_over_sun: Vec<f64>,
+    /// Speed ratio from the traction machine (MG2) to the planetary output (one-mode EVT: 2.21).
+    pub motor_reduction_ratio: f64,
+    /// Mechanical efficiency of the gear train (mesh, spin and pump), 0..1.
+    pub gear_efficiency: f64,
+}
+
+/// The paper's "lowest total system loss" strategy (eqs. 4-9) and the SOC window.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ControlDoc {
+    /// w_e, weight of the engine loss.
+    pub weight_engine: f64,
+    /// w_m, weight of the machine losses.
+    pub weight_machine: f64,
+    /// w_t, weight of the transmission loss.
+    pub weight_transmission: f64,
+    /// w_b, weight of the battery I²R loss.
+    pub weight_battery: f64,
+    /// w_c1 on urban cycles (paper: 1.70).
+    pub weight_recharge_base_urban: f64,
+    /// w_c1 on the highway cycle (paper: 1.97).
+    pub weight_recharge_base_highway: f64,
+    /// w_c2, slope of the recharge weight with (SOC - target SOC) (paper: -3.0).
+    pub weight_recharge_slope: f64,
+    /// Lower SOC limit (paper eq. 15: 0.52).
+    pub soc_min: f64,
+    /// Upper SOC limit (paper eq. 14: 0.68).
+    pub soc_max: f64,
+    /// The "final SOC" of eq. 4 the strategy steers to.
+    pub soc_target: f64,
+    /// Initial SOC of a single run.
+    pub soc_initial: f64,
 }
 
 /// Final drive (differential) parameters.

@@ -42,9 +42,40 @@ pub struct CycleEconomy {
     pub cold_start_penalty_g: f64,
     /// How much the cold start raises the (weighted) fuel consumption, %.
     pub cold_start_penalty_pct: f64,
-    /// The run behind these figures.
+    /// Hybrids: label mpg corrected to zero net battery energy (SAE J1711 linear correction
+    /// over the initial-SOC runs); equals `mpg` for the conventional vehicle.
+    pub mpg_charge_sustaining: f64,
+    /// The same, unadjusted.
+    pub mpg_charge_sustaining_unadjusted: f64,
+    /// Hybrids: one entry per initial SOC (the paper's 0.52, 0.60, 0.69); `mpg` is their mean.
+    pub soc_runs: Vec<SocRun>,
+    /// The run behind these figures (for hybrids the SOC 0.60 run).
     pub run: RunSummary,
 }
+
+/// One initial-SOC run of a hybrid.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct SocRun {
+    /// SOC at the start.
+    pub soc_start: f64,
+    /// SOC at the end.
+    pub soc_end: f64,
+    /// Label mpg of this run.
+    pub mpg: f64,
+    /// Unadjusted mpg of this run (bag-weighted on FTP-75).
+    pub mpg_unadjusted: f64,
+    /// Fuel, g.
+    pub fuel_g: f64,
+    /// Net chemical energy drawn from the battery, kJ.
+    pub battery_net_kj: f64,
+    /// Net battery energy over fuel energy, %.
+    pub battery_net_pct_of_fuel: f64,
+    /// Engine starts.
+    pub engine_starts: u32,
+}
+
+/// The paper's initial-SOC load cases (eq. 16).
+pub const SOC_CASES: [f64; 3] = [0.52, 0.60, 0.69];
 
 /// Composite (combined) fuel economy.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
@@ -88,55 +119,115 @@ pub fn composite_mpg(urban: f64, highway: f64) -> f64 {
     1.0 / (COMPOSITE_URBAN_WEIGHT / urban + (1.0 - COMPOSITE_URBAN_WEIGHT) / highway)
 }
 
-fn economy(run: RunSummary, unadjusted: f64, factor: f64, cold_pct: f64) -> CycleEconomy {
-    let mpg = unadjusted * factor;
-    CycleEconomy {
+/// Unadjusted mpg of a run: bag-weighted on FTP-75, plain otherwise.
+fn run_mpg(run: &RunSummary, without_cold: bool) -> f64 {
+    if run.phases.len() == 3 {
+        let mut f = [
+            run.phases[0].fuel_g,
+            run.phases[1].fuel_g,
+            run.phases[2].fuel_g,
+        ];
+        if without_cold {
+            f[0] -= run.cold_start_extra_fuel_g;
+        }
+        ftp_weighted_mpg(
+            f,
+            [
+                run.phases[0].distance_km,
+                run.phases[1].distance_km,
+                run.phases[2].distance_km,
+            ],
+        )
+    } else {
+        run.mpg_unadjusted
+    }
+}
+
+/// Fuel economy of one cycle: a single run for the conventional vehicle, the paper's three
+/// initial-SOC runs for a hybrid.
+pub fn cycle_economy(
+    doc: &VehicleDoc,
+    cycle: &Cycle,
+    method: Method,
+    factor: f64,
+) -> Result<CycleEconomy> {
+    let socs: &[f64] = if doc.hybrid.is_some() {
+        &SOC_CASES
+    } else {
+        &[f64::NAN]
+    };
+    let mut runs = Vec::with_capacity(socs.len());
+    for &soc in socs {
+        let opts = SimOptions {
+            method,
+            soc_initial: if soc.is_nan() { None } else { Some(soc) },
+            ..Default::default()
+        };
+        runs.push(simulate(doc, cycle, &opts)?.summary);
+    }
+    let soc_runs: Vec<SocRun> = runs
+        .iter()
+        .map(|r| {
+            let u = run_mpg(r, false);
+            SocRun {
+                soc_start: r.soc_start,
+                soc_end: r.soc_end,
+                mpg: u * factor,
+                mpg_unadjusted: u,
+                fuel_g: r.fuel_g,
+                battery_net_kj: r.battery_net_kj,
+                battery_net_pct_of_fuel: r.battery_net_pct_of_fuel,
+                engine_starts: r.engine_starts,
+            }
+        })
+        .collect();
+    let n = soc_runs.len() as f64;
+    let mean_u = soc_runs.iter().map(|r| r.mpg_unadjusted).sum::<f64>() / n;
+    // Charge-sustaining correction: fuel consumption (1/mpg) is close to linear in the net
+    // battery energy; the least-squares line through the runs, evaluated at zero net energy.
+    let cs_u = if soc_runs.len() >= 2 {
+        let xs: Vec<f64> = soc_runs.iter().map(|r| r.battery_net_kj).collect();
+        let ys: Vec<f64> = soc_runs.iter().map(|r| 1.0 / r.mpg_unadjusted).collect();
+        let mx = xs.iter().sum::<f64>() / n;
+        let my = ys.iter().sum::<f64>() / n;
+        let sxx: f64 = xs.iter().map(|x| (x - mx) * (x - mx)).sum();
+        let sxy: f64 = xs.iter().zip(&ys).map(|(x, y)| (x - mx) * (y - my)).sum();
+        let slope = if sxx > 1e-9 { sxy / sxx } else { 0.0 };
+        1.0 / (my - slope * mx)
+    } else {
+        mean_u
+    };
+    let mid = runs.len() / 2;
+    let run = runs.swap_remove(mid);
+    let cold_pct = 100.0 * (run_mpg(&run, true) / run_mpg(&run, false) - 1.0);
+    let mpg = mean_u * factor;
+    Ok(CycleEconomy {
         cycle: run.cycle.clone(),
         mpg,
-        mpg_unadjusted: unadjusted,
+        mpg_unadjusted: mean_u,
         l_per_100km: mpg_to_l_per_100km(mpg),
-        l_per_100km_unadjusted: mpg_to_l_per_100km(unadjusted),
+        l_per_100km_unadjusted: mpg_to_l_per_100km(mean_u),
         fuel_g: run.fuel_g,
         distance_km: run.distance_km,
         cold_start_penalty_g: run.cold_start_extra_fuel_g,
         cold_start_penalty_pct: cold_pct,
+        mpg_charge_sustaining: cs_u * factor,
+        mpg_charge_sustaining_unadjusted: cs_u,
+        soc_runs,
         run,
-    }
+    })
 }
 
 /// Computes urban, highway and composite fuel economy.
 pub fn fuel_economy(doc: &VehicleDoc, method: Method) -> Result<FuelEconomyReport> {
-    let opts = SimOptions {
-        method,
-        record_trace: false,
-        cold_start: None,
-    };
-    let ftp = simulate(doc, &Cycle::builtin("ftp75")?, &opts)?.summary;
-    let hwy = simulate(doc, &Cycle::builtin("hwfet")?, &opts)?.summary;
-    if ftp.phases.len() != 3 {
+    doc.validate()?;
+    let urban = cycle_economy(doc, &Cycle::builtin("ftp75")?, method, URBAN_ADJUSTMENT)?;
+    let highway = cycle_economy(doc, &Cycle::builtin("hwfet")?, method, HIGHWAY_ADJUSTMENT)?;
+    if urban.run.phases.len() != 3 {
         return Err(SimError::Unsupported {
             what: "FTP-75 without three bags".into(),
         });
     }
-    let fuels = [
-        ftp.phases[0].fuel_g,
-        ftp.phases[1].fuel_g,
-        ftp.phases[2].fuel_g,
-    ];
-    let dists = [
-        ftp.phases[0].distance_km,
-        ftp.phases[1].distance_km,
-        ftp.phases[2].distance_km,
-    ];
-    let urban_u = ftp_weighted_mpg(fuels, dists);
-    let warm_u = ftp_weighted_mpg(
-        [fuels[0] - ftp.cold_start_extra_fuel_g, fuels[1], fuels[2]],
-        dists,
-    );
-    let cold_pct = 100.0 * (warm_u / urban_u - 1.0);
-    let hwy_u = hwy.mpg_unadjusted;
-    let urban = economy(ftp, urban_u, URBAN_ADJUSTMENT, cold_pct);
-    let highway = economy(hwy, hwy_u, HIGHWAY_ADJUSTMENT, 0.0);
     let comp = composite_mpg(urban.mpg, highway.mpg);
     Ok(FuelEconomyReport {
         arch: doc.architecture,

@@ -8,9 +8,10 @@
 //!   the full-pedal run rather than a kickdown from cruise).
 //! - Top speed and gradeability at 88.5 km/h: steady state, best ratio at full load.
 
-use crate::architectures::conventional::Conventional;
+use crate::architectures::conventional::{Conventional, PowertrainState, StepDemand};
+use crate::architectures::hybrid::Hybrid;
 use crate::architectures::ArchId;
-use crate::error::{Result, SimError};
+use crate::error::Result;
 use crate::units::{kph_to_mps, mps_to_kph};
 use crate::vehicle::VehicleDoc;
 use serde::Serialize;
@@ -45,9 +46,10 @@ pub struct PerformanceReport {
 pub fn performance(doc: &VehicleDoc) -> Result<PerformanceReport> {
     doc.validate()?;
     if doc.architecture != ArchId::Conventional {
-        return Err(SimError::Unsupported {
-            what: format!("performance of architecture `{}`", doc.architecture),
-        });
+        return Ok(hybrid_performance(
+            &Hybrid::from_doc(doc, false)?,
+            doc.architecture,
+        ));
     }
     let veh = Conventional::from_doc(doc);
     let launch = launch(&veh);
@@ -229,6 +231,126 @@ fn launch(veh: &Conventional) -> Launch {
         t96: times[1],
         t80: times[2],
         t129: times[3],
+    }
+}
+
+/// Step length of the hybrids' full-pedal runs, s.
+const HYBRID_DT_S: f64 = 0.02;
+/// A step so long that inertia and start energies vanish: steady-state evaluations.
+const STEADY_DT_S: f64 = 1.0e6;
+
+/// Largest wheel force (N) the hybrid delivers at `v` on `grade` from `state`, with
+/// `fraction` of the engine's WOT torque built up; advances `state` when `advance`.
+fn hybrid_force(
+    h: &Hybrid,
+    state: &mut PowertrainState,
+    v: f64,
+    grade: f64,
+    fraction: f64,
+    dt: f64,
+) -> f64 {
+    let demand = StepDemand {
+        time_s: 0.0,
+        dt_s: dt,
+        speed_mps: v,
+        accel_mps2: 30.0,
+        grade,
+        cold_start: false,
+        engine_torque_fraction: fraction,
+    };
+    let r = h.step(state, &demand);
+    (r.required_force_n - r.shortfall_n).max(0.0)
+}
+
+/// The seven tests for a hybrid, using its strategy's own candidates at full demand. Launch and
+/// passing use the battery from SOC 0.60 within its power limit; top speed and gradeability are
+/// sustained figures, so the battery may not discharge beyond the accessories (the state is
+/// held at the SOC floor).
+fn hybrid_performance(h: &Hybrid, arch: ArchId) -> PerformanceReport {
+    let c = &h.base.chassis;
+    let m_eq = c.equivalent_mass_kg();
+    let tau = h.base.engine.torque_build_up_time_s;
+    let st = PowertrainState {
+        soc: h.strategy_soc_target(),
+        ..h.initial_state()
+    };
+    let (mut v, mut t, mut a_prev) = (0.0_f64, 0.0_f64, 0.0_f64);
+    let (mut peak, mut t_peak) = (0.0, 0.0);
+    let marks = [48.0, 96.0, 80.5, 128.7].map(kph_to_mps);
+    let mut times = [f64::NAN; 4];
+    while t < 90.0 && times.iter().any(|x| x.is_nan()) {
+        let frac = if tau > 0.0 {
+            1.0 - (-(t + HYBRID_DT_S) / tau).exp()
+        } else {
+            1.0
+        };
+        // Quasi-static: the best force the strategy's candidates deliver at this speed, engine
+        // warm and running, battery at SOC 0.60 (a 10 s run moves it by a few per cent).
+        let mut s = PowertrainState {
+            engine_speed: h.base.engine.idle_speed,
+            engine_on: true,
+            soc: st.soc,
+        };
+        let f = hybrid_force(h, &mut s, v.max(0.05), 0.0, frac, STEADY_DT_S)
+            .min(c.traction_limit_n(a_prev, 0.0));
+        let a = (f - c.road_load(v, 0.0).total_n()) / m_eq;
+        let v_before = v;
+        v = (v + a * HYBRID_DT_S).max(0.0);
+        t += HYBRID_DT_S;
+        a_prev = a;
+        if a > peak {
+            peak = a;
+            t_peak = t;
+        }
+        for (mark, time) in marks.iter().zip(times.iter_mut()) {
+            if time.is_nan() && v >= *mark {
+                *time = t - HYBRID_DT_S * (v - mark) / (v - v_before).max(1e-12);
+            }
+        }
+    }
+    let sustained = |v: f64, grade: f64| {
+        let mut s = PowertrainState {
+            engine_speed: h.base.engine.peak_power_speed,
+            engine_on: true,
+            soc: h.strategy_soc_min(),
+        };
+        hybrid_force(h, &mut s, v, grade, 1.0, STEADY_DT_S).min(c.traction_limit_n(0.0, grade))
+    };
+    let surplus = |v: f64| sustained(v, 0.0) - c.road_load(v, 0.0).total_n();
+    let mut vt = 80.0;
+    while vt > 0.0 && surplus(vt) < 0.0 {
+        vt -= 1.0;
+    }
+    let (mut lo, mut hi) = (vt, vt + 1.0);
+    for _ in 0..25 {
+        let mid = 0.5 * (lo + hi);
+        if surplus(mid) >= 0.0 {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    let v88 = kph_to_mps(88.5);
+    let (mut glo, mut ghi) = (0.0, 1.0);
+    if sustained(v88, 0.0) >= c.road_load(v88, 0.0).total_n() {
+        for _ in 0..30 {
+            let mid = 0.5 * (glo + ghi);
+            if sustained(v88, mid) >= c.road_load(v88, mid).total_n() {
+                glo = mid;
+            } else {
+                ghi = mid;
+            }
+        }
+    }
+    PerformanceReport {
+        arch,
+        top_speed_kph: mps_to_kph(lo),
+        peak_accel_mps2: peak,
+        time_to_peak_accel_s: t_peak,
+        t_0_48_kph_s: times[0],
+        t_0_96_kph_s: times[1],
+        t_80_129_kph_s: times[3] - times[2],
+        gradeability_pct_at_88_kph: 100.0 * glo,
     }
 }
 

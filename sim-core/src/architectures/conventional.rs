@@ -51,6 +51,9 @@ pub struct StepDemand {
     pub grade: f64,
     /// Apply the cold-start fuel penalty.
     pub cold_start: bool,
+    /// Share of the engine's WOT torque available (torque build-up in full-pedal tests; 1 on
+    /// drive cycles). Hybrids only; the conventional full-pedal test models its own lag.
+    pub engine_torque_fraction: f64,
 }
 
 /// Result of one step. Energies in J over the step.
@@ -78,6 +81,24 @@ pub struct StepResult {
     pub wheel_power_w: f64,
     /// Friction brake power (≥ 0), W.
     pub brake_power_w: f64,
+    /// Engine running (fuelled or spinning).
+    pub engine_on: bool,
+    /// The engine was started in this step.
+    pub engine_started: bool,
+    /// Battery state of charge at the end of the step (0 without a battery).
+    pub soc: f64,
+    /// Battery terminal power, W (positive = discharge).
+    pub battery_power_w: f64,
+    /// Traction machine speed, rad/s.
+    pub machine_speed: f64,
+    /// Traction machine torque, N·m (positive = motoring).
+    pub machine_torque: f64,
+    /// Second machine (EVT generator) speed, rad/s.
+    pub generator_speed: f64,
+    /// Second machine torque, N·m.
+    pub generator_torque: f64,
+    /// EVT mode (1 or 2), 0 where not applicable.
+    pub mode: u8,
     /// Energy terms of the step, J.
     pub energy: StepEnergy,
 }
@@ -107,6 +128,12 @@ pub struct StepEnergy {
     pub brake_loss: f64,
     /// Accessories.
     pub accessory: f64,
+    /// Chemical energy drawn from the battery (negative when charging).
+    pub battery: f64,
+    /// Electric machine losses.
+    pub machine_loss: f64,
+    /// Battery I²R loss.
+    pub battery_loss: f64,
 }
 
 /// State carried between steps.
@@ -114,6 +141,10 @@ pub struct StepEnergy {
 pub struct PowertrainState {
     /// Engine speed at the end of the previous step, rad/s.
     pub engine_speed: f64,
+    /// Engine running.
+    pub engine_on: bool,
+    /// Battery state of charge (0 without a battery).
+    pub soc: f64,
 }
 
 impl Conventional {
@@ -143,6 +174,8 @@ impl Conventional {
     pub fn initial_state(&self) -> PowertrainState {
         PowertrainState {
             engine_speed: self.engine.idle_speed,
+            engine_on: true,
+            soc: 0.0,
         }
     }
 
@@ -297,7 +330,9 @@ impl Conventional {
             final_drive_loss: fd_loss_w * dt,
             brake_loss: brake_w * dt,
             accessory: self.accessory_w * dt,
+            ..Default::default()
         };
+        out.engine_on = true;
         out
     }
 }

@@ -103,3 +103,54 @@ mod tests {
 }
 
 pub mod conventional;
+pub mod hybrid;
+
+use crate::components::chassis::Chassis;
+use crate::vehicle::VehicleDoc;
+use conventional::{Conventional, PowertrainState, StepDemand, StepResult};
+use hybrid::Hybrid;
+
+/// An assembled vehicle of any architecture, dispatched by `match`.
+#[derive(Debug, Clone)]
+pub enum Powertrain {
+    /// The conventional baseline.
+    Conventional(Box<Conventional>),
+    /// One of the five hybrids.
+    Hybrid(Box<Hybrid>),
+}
+
+impl Powertrain {
+    /// Assembles the vehicle of a validated document. `highway` selects the highway weight of
+    /// the hybrids' strategy (w_c1).
+    pub fn from_doc(doc: &VehicleDoc, highway: bool) -> Result<Powertrain> {
+        Ok(match doc.architecture {
+            ArchId::Conventional => Powertrain::Conventional(Box::new(Conventional::from_doc(doc))),
+            _ => Powertrain::Hybrid(Box::new(Hybrid::from_doc(doc, highway)?)),
+        })
+    }
+
+    /// The chassis (road load, traction).
+    pub fn chassis(&self) -> &Chassis {
+        match self {
+            Powertrain::Conventional(c) => &c.chassis,
+            Powertrain::Hybrid(h) => &h.base.chassis,
+        }
+    }
+
+    /// State at key-on.
+    pub fn initial_state(&self) -> PowertrainState {
+        match self {
+            Powertrain::Conventional(c) => c.initial_state(),
+            Powertrain::Hybrid(h) => h.initial_state(),
+        }
+    }
+
+    /// Solves one step.
+    #[inline]
+    pub fn step(&self, state: &mut PowertrainState, demand: &StepDemand) -> StepResult {
+        match self {
+            Powertrain::Conventional(c) => c.step(state, demand),
+            Powertrain::Hybrid(h) => h.step(state, demand),
+        }
+    }
+}

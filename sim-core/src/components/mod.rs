@@ -4,8 +4,8 @@
 pub mod battery;
 pub mod chassis;
 pub mod cvt;
-pub mod engine;
 pub mod electric_machine;
+pub mod engine;
 pub mod final_drive;
 pub mod gear_train;
 pub mod torque_converter;

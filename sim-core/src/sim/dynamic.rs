@@ -3,7 +3,8 @@
 //! (commands an acceleration, which the powertrain meets or limits) to follow the trace.
 
 use super::Recorder;
-use crate::architectures::conventional::{Conventional, StepDemand};
+use crate::architectures::conventional::StepDemand;
+use crate::architectures::Powertrain;
 use crate::cycles::Cycle;
 
 /// Integration step, s (ten steps per second of a 1 Hz cycle).
@@ -13,9 +14,9 @@ pub const KP_PER_S: f64 = 2.0;
 /// Driver integral gain on speed error, 1/s².
 pub const KI_PER_S2: f64 = 0.5;
 
-pub(crate) fn run(vehicle: &Conventional, cycle: &Cycle, cold: bool, rec: &mut Recorder) {
+pub(crate) fn run(vehicle: &Powertrain, cycle: &Cycle, cold: bool, rec: &mut Recorder) {
     let mut state = vehicle.initial_state();
-    let m_eq = vehicle.chassis.equivalent_mass_kg();
+    let m_eq = vehicle.chassis().equivalent_mass_kg();
     let t0 = cycle.time_s[0];
     let mut v = cycle.speed_mps[0];
     let mut integral = 0.0;
@@ -47,6 +48,7 @@ pub(crate) fn run(vehicle: &Conventional, cycle: &Cycle, cold: bool, rec: &mut R
                 accel_mps2: a,
                 grade,
                 cold_start: cold,
+                engine_torque_fraction: 1.0,
             };
             let before = state;
             let mut r = vehicle.step(&mut state, &demand);

@@ -2,10 +2,11 @@
 //! trace; the powertrain reports what it costs.
 
 use super::Recorder;
-use crate::architectures::conventional::{Conventional, StepDemand};
+use crate::architectures::conventional::StepDemand;
+use crate::architectures::Powertrain;
 use crate::cycles::Cycle;
 
-pub(crate) fn run(vehicle: &Conventional, cycle: &Cycle, cold: bool, rec: &mut Recorder) {
+pub(crate) fn run(vehicle: &Powertrain, cycle: &Cycle, cold: bool, rec: &mut Recorder) {
     let mut state = vehicle.initial_state();
     let t0 = cycle.time_s[0];
     for k in 0..cycle.len() - 1 {
@@ -18,6 +19,7 @@ pub(crate) fn run(vehicle: &Conventional, cycle: &Cycle, cold: bool, rec: &mut R
             accel_mps2: (v1 - v0) / dt,
             grade: 0.5 * (cycle.grade[k] + cycle.grade[k + 1]),
             cold_start: cold,
+            engine_torque_fraction: 1.0,
         };
         let r = vehicle.step(&mut state, &demand);
         rec.step(

@@ -8,8 +8,9 @@ mod trace;
 pub use trace::Trace;
 
 use crate::analysis::energy_audit::EnergyAudit;
-use crate::architectures::conventional::{Conventional, StepResult};
+use crate::architectures::conventional::StepResult;
 use crate::architectures::ArchId;
+use crate::architectures::Powertrain;
 use crate::cycles::Cycle;
 use crate::error::{Result, SimError};
 use crate::fuel::gasoline_litres;
@@ -58,6 +59,10 @@ pub struct SimOptions {
     pub record_trace: bool,
     /// Cold start: `None` = only for FTP-75 (its bag 1 is a cold start), else forced.
     pub cold_start: Option<bool>,
+    /// Initial battery SOC of a hybrid; `None` = the document's `hybrid.control.soc_initial`.
+    pub soc_initial: Option<f64>,
+    /// Use the highway weight w_c1 of the strategy; `None` = only on HWFET.
+    pub highway_weights: Option<bool>,
 }
 
 /// Fuel and distance of one phase (bag) of a cycle.
@@ -100,6 +105,19 @@ pub struct RunSummary {
     pub time_demand_unmet_s: f64,
     /// Time with fuel cut off, s.
     pub time_fuel_cut_s: f64,
+    /// Time with the engine running, s.
+    pub time_engine_on_s: f64,
+    /// Engine starts (the key-on start excluded).
+    pub engine_starts: u32,
+    /// Battery SOC at the start (0 without a battery).
+    pub soc_start: f64,
+    /// Battery SOC at the end.
+    pub soc_end: f64,
+    /// Net chemical energy drawn from the battery, kJ (negative: it ended fuller).
+    pub battery_net_kj: f64,
+    /// Net battery energy as a share of the fuel energy, % (SAE J1711 charge-sustaining
+    /// criterion: within ±1 %).
+    pub battery_net_pct_of_fuel: f64,
     /// Fuel and distance by phase (FTP-75 bags).
     pub phases: Vec<PhaseSummary>,
     /// Where the energy went.
@@ -126,17 +144,28 @@ pub fn simulate(doc: &VehicleDoc, cycle: &Cycle, opts: &SimOptions) -> Result<Ru
             "at least 2 samples",
         ));
     }
-    match doc.architecture {
-        ArchId::Conventional => {}
-        other => {
-            return Err(SimError::Unsupported {
-                what: format!("simulation of architecture `{other}`"),
-            })
+    let doc_run;
+    let doc = match (opts.soc_initial, &doc.hybrid) {
+        (Some(soc), Some(_)) => {
+            if !(0.05..=0.98).contains(&soc) {
+                return Err(SimError::invalid("soc_initial", soc, "0.05..=0.98"));
+            }
+            let mut d = doc.clone();
+            if let Some(h) = d.hybrid.as_mut() {
+                h.control.soc_initial = soc;
+            }
+            doc_run = d;
+            &doc_run
         }
-    }
-    let vehicle = Conventional::from_doc(doc);
+        _ => doc,
+    };
+    let highway = opts.highway_weights.unwrap_or(cycle.id == "hwfet");
+    let vehicle = Powertrain::from_doc(doc, highway)?;
     let cold = opts.cold_start.unwrap_or(cycle.id == "ftp75");
     let mut rec = Recorder::new(cycle, opts.record_trace);
+    let state0 = vehicle.initial_state();
+    rec.soc_start = state0.soc;
+    rec.soc_end = state0.soc;
     match opts.method {
         Method::Kinematic => kinematic::run(&vehicle, cycle, cold, &mut rec),
         Method::Dynamic => dynamic::run(&vehicle, cycle, cold, &mut rec),
@@ -155,6 +184,10 @@ pub(crate) struct Recorder {
     err_n: usize,
     unmet_s: f64,
     cut_s: f64,
+    on_s: f64,
+    starts: u32,
+    soc_start: f64,
+    soc_end: f64,
     phase_bounds: Vec<(String, f64, f64)>,
     phase_acc: Vec<(f64, f64)>,
     trace: Option<Trace>,
@@ -184,6 +217,10 @@ impl Recorder {
             err_n: 0,
             unmet_s: 0.0,
             cut_s: 0.0,
+            on_s: 0.0,
+            starts: 0,
+            soc_start: 0.0,
+            soc_end: 0.0,
             phase_acc: vec![(0.0, 0.0); phase_bounds.len()],
             phase_bounds,
             trace: if record {
@@ -219,6 +256,16 @@ impl Recorder {
         a.final_drive_loss_kj += en.final_drive_loss;
         a.brake_loss_kj += en.brake_loss;
         a.accessory_kj += en.accessory;
+        a.battery_kj += en.battery;
+        a.machine_loss_kj += en.machine_loss;
+        a.battery_loss_kj += en.battery_loss;
+        if r.engine_on {
+            self.on_s += dt;
+        }
+        if r.engine_started {
+            self.starts += 1;
+        }
+        self.soc_end = r.soc;
         let fuel = r.fuel_rate_g_per_s * dt;
         self.fuel_g += fuel;
         self.cold_g += r.cold_extra_g_per_s * dt;
@@ -271,6 +318,16 @@ impl Recorder {
                 },
                 time_demand_unmet_s: self.unmet_s,
                 time_fuel_cut_s: self.cut_s,
+                time_engine_on_s: self.on_s,
+                engine_starts: self.starts,
+                soc_start: self.soc_start,
+                soc_end: self.soc_end,
+                battery_net_kj: self.audit_j.battery_kj / 1000.0,
+                battery_net_pct_of_fuel: if self.audit_j.fuel_kj > 0.0 {
+                    100.0 * self.audit_j.battery_kj / self.audit_j.fuel_kj
+                } else {
+                    0.0
+                },
                 phases: self
                     .phase_bounds
                     .iter()

@@ -1,0 +1,965 @@
+//! The five hybrids of the paper and their energy management.
+//!
+//! Each hybrid is the conventional vehicle's chassis, engine (frozen calibration), final drive
+//! and, for the parallel layouts, its CVT, plus electric machines, a battery and a layout:
+//!
+//! - [`Layout::Belt`] (B-ISG): machine belted to the crank; converter kept.
+//! - [`Layout::Crank`] (mild C-ISG): machine on the crank (ratio 1); converter kept.
+//! - [`Layout::InputShaft`] (strong C-ISG): starting clutch, machine on the CVT input shaft.
+//! - [`Layout::Evt`] (one- and two-mode EVT): planetary gear sets solved as linear constraints
+//!   ([`crate::components::gear_train`]); every mode is a clutch state.
+//!
+//! Energy management ([`Hybrid::step`]): at each step the valid control candidates (engine off,
+//! engine operating points along its best-efficiency line and at full load, machine torque
+//! splits, regeneration shares) are enumerated and the one with the lowest weighted total
+//! system loss of the paper's eq. 4 is applied:
+//! `w_e·L_engine + w_m·L_machines + w_t·L_transmission + w_b·I²R + (w_c1 + w_c2·(SOC − SOC_target))·I·V`.
+//! Hard limits: machine torque envelopes and speeds, battery power limits, SOC window
+//! (no discharge beyond the accessories below `soc_min`, no charge above `soc_max`).
+//! Accessories are electric in every hybrid (the paper: "electrically powered to maintain the
+//! auxiliary functions during engine turn-off"). Engine starts draw cranking energy from the
+//! battery; mild hybrids stop the engine at rest and below lock-up speed when coasting.
+
+use super::conventional::{Conventional, PowertrainState, StepDemand, StepEnergy, StepResult};
+use super::ArchId;
+use crate::components::battery::Battery;
+use crate::components::electric_machine::{ElectricMachine, MachineType};
+use crate::components::final_drive::FinalDrive;
+use crate::components::gear_train::{CompiledMode, Constraint, GearTrain};
+use crate::error::{Result, SimError};
+use crate::fuel::GASOLINE_LHV_J_PER_G;
+use crate::vehicle::VehicleDoc;
+
+/// Cranking time of an engine start by the machine, s (belt and crank ISGs restart a warm
+/// engine in 0.2-0.4 s; GM BAS and Honda IMA descriptions).
+pub const CRANKING_TIME_S: f64 = 0.3;
+/// Number of engine power levels enumerated along the best-efficiency line.
+const ENGINE_LEVELS: usize = 10;
+/// Regeneration shares tried when braking.
+const REGEN_SHARES: [f64; 4] = [1.0, 0.7, 0.4, 0.0];
+/// Engine speeds tried by the EVTs, rpm ("the lowest possible speed", with higher ones for
+/// more power).
+const EVT_ENGINE_SPEEDS_RPM: [f64; 8] = [
+    1000.0, 1300.0, 1700.0, 2200.0, 2800.0, 3500.0, 4300.0, 5200.0,
+];
+/// Machine torque splits tried for the mild hybrids, as fractions of the envelope.
+const SPLITS: [f64; 9] = [-1.0, -0.6, -0.3, -0.1, 0.0, 0.1, 0.3, 0.6, 1.0];
+
+/// How the machines connect to the driveline.
+#[derive(Debug, Clone)]
+pub enum Layout {
+    /// Machine belted to the crankshaft.
+    Belt,
+    /// Machine on the crankshaft.
+    Crank,
+    /// Machine on the CVT input, starting clutch to the engine.
+    InputShaft,
+    /// Electric variable transmission.
+    Evt(EvtTrain),
+}
+
+/// One clutch state of an EVT, compiled: speeds from (output, engine) and machine torques
+/// from (engine, output load).
+#[derive(Debug, Clone)]
+pub struct EvtMode {
+    /// Mode number (1 or 2).
+    pub id: u8,
+    compiled: CompiledMode,
+    n_shafts: usize,
+    mg1: usize,
+    mg2: usize,
+    /// Machine torques per N·m of net engine torque (MG1, MG2).
+    per_engine: [f64; 2],
+}
+
+/// An EVT's gear train and modes.
+#[derive(Debug, Clone)]
+pub struct EvtTrain {
+    /// Compiled modes.
+    pub modes: Vec<EvtMode>,
+    /// Gear mesh, spin and pump losses between the planetary output and the final drive.
+    pub gear: FinalDrive,
+}
+
+/// Weights and limits of the loss-minimizing strategy.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Strategy {
+    w_e: f64,
+    w_m: f64,
+    w_t: f64,
+    w_b: f64,
+    w_c1: f64,
+    w_c2: f64,
+    soc_min: f64,
+    soc_max: f64,
+    soc_target: f64,
+}
+
+/// An assembled hybrid vehicle.
+#[derive(Debug, Clone)]
+pub struct Hybrid {
+    /// Architecture.
+    pub arch: ArchId,
+    /// Shared conventional parts (chassis, engine, CVT, converter, final drive).
+    pub base: Conventional,
+    /// Layout.
+    pub layout: Layout,
+    /// Traction machine.
+    pub machine: ElectricMachine,
+    /// Second machine of the EVTs.
+    pub generator: Option<ElectricMachine>,
+    /// Machine speed over crank (ISGs) or CVT input (strong C-ISG) speed.
+    pub machine_ratio: f64,
+    /// Coupling efficiency (belt).
+    pub coupling_efficiency: f64,
+    /// Battery.
+    pub battery: Battery,
+    /// Strategy.
+    pub strategy: Strategy,
+    /// Electrical energy of one engine start, J.
+    pub start_energy_j: f64,
+    /// Initial SOC.
+    pub soc_initial: f64,
+    /// Engine candidates (speed rad/s, torque N·m): best-efficiency line and full load.
+    engine_points: Vec<(f64, f64)>,
+    /// EVT engine speed candidates (rad/s) with each speed's best-efficiency torque (N·m).
+    evt_engine_speeds: Vec<(f64, f64)>,
+}
+
+/// One evaluated control candidate.
+#[derive(Debug, Clone, Copy, Default)]
+struct Outcome {
+    cost: f64,
+    engine_on: bool,
+    w_e: f64,
+    t_e: f64,
+    fuel: f64,
+    w_m: f64,
+    t_m: f64,
+    loss_m: f64,
+    w_g: f64,
+    t_g: f64,
+    loss_g: f64,
+    p_term: f64,
+    current: f64,
+    trans_loss: f64,
+    conv_loss: f64,
+    t_wheel: f64,
+    ratio: f64,
+    mode: u8,
+    p_j: f64,
+}
+
+/// Step context shared by all candidates.
+struct Ctx {
+    v: f64,
+    w_wheel: f64,
+    w_out: f64,
+    t_wheel_req: f64,
+    p_demand: f64,
+    soc: f64,
+    dt: f64,
+    w_prev: f64,
+    engine_was_on: bool,
+    s_equiv: f64,
+    torque_fraction: f64,
+}
+
+fn evt_train(doc: &VehicleDoc) -> Result<EvtTrain> {
+    let h = doc
+        .hybrid
+        .as_ref()
+        .ok_or_else(|| SimError::invalid("hybrid", "null", "a hybrid section"))?;
+    let evt = h
+        .evt
+        .as_ref()
+        .ok_or_else(|| SimError::invalid("hybrid.evt", "null", "gear sets for an EVT"))?;
+    let gear = FinalDrive {
+        ratio: 1.0,
+        efficiency: evt.gear_efficiency,
+    };
+    let compile = |id: u8,
+                   train: GearTrain,
+                   out: usize,
+                   eng: usize,
+                   mg1: usize,
+                   mg2: usize|
+     -> Result<EvtMode> {
+        let n = train.shafts.len();
+        let compiled = train.compile(&[out, eng], &[eng, out], &[mg1, mg2])?;
+        let mut per_engine = [0.0; 2];
+        compiled.torques(&[1.0, 0.0], &mut per_engine);
+        Ok(EvtMode {
+            id,
+            compiled,
+            n_shafts: n,
+            mg1,
+            mg2,
+            per_engine,
+        })
+    };
+    let modes = match doc.architecture {
+        ArchId::OneModeEvt => {
+            // Shafts: 0 engine = carrier, 1 MG1 = sun, 2 ring, 3 MG2, 4 output (= ring).
+            let rho = evt.ring_over_sun[0];
+            let train = GearTrain {
+                shafts: vec!["engine", "mg1", "ring", "mg2", "output"],
+                constraints: vec![
+                    Constraint::Planetary {
+                        sun: 1,
+                        carrier: 0,
+                        ring: 2,
+                        ring_over_sun: rho,
+                    },
+                    Constraint::Ratio {
+                        a: 3,
+                        b: 2,
+                        ratio: evt.motor_reduction_ratio,
+                    },
+                    Constraint::Lock { a: 4, b: 2 },
+                ],
+            };
+            vec![compile(1, train, 4, 0, 1, 3)?]
+        }
+        _ => {
+            // Compound split, two planetary sets with a common carrier on the output:
+            // PG1 sun = MG1, ring = engine (through CL1); PG2 sun = MG2 (through the motor
+            // reduction), ring R2. Mode 1 (input split): CL3 grounds R2, so PG2 is a
+            // (1 + ρ2) reduction from MG2. Mode 2 (compound split): CL2 ties R2 to MG1.
+            // Shafts: 0 engine, 1 R1, 2 MG1 = S1, 3 S2, 4 R2, 5 output, 6 MG2.
+            let (r1, r2) = (evt.ring_over_sun[0], evt.ring_over_sun[1]);
+            let base = |last: Constraint| GearTrain {
+                shafts: vec!["engine", "ring1", "mg1", "sun2", "ring2", "output", "mg2"],
+                constraints: vec![
+                    Constraint::Planetary {
+                        sun: 2,
+                        carrier: 5,
+                        ring: 1,
+                        ring_over_sun: r1,
+                    },
+                    Constraint::Planetary {
+                        sun: 3,
+                        carrier: 5,
+                        ring: 4,
+                        ring_over_sun: r2,
+                    },
+                    Constraint::Lock { a: 0, b: 1 },
+                    Constraint::Ratio {
+                        a: 6,
+                        b: 3,
+                        ratio: evt.motor_reduction_ratio,
+                    },
+                    last,
+                ],
+            };
+            vec![
+                compile(1, base(Constraint::Ground { a: 4 }), 5, 0, 2, 6)?,
+                compile(2, base(Constraint::Lock { a: 4, b: 2 }), 5, 0, 2, 6)?,
+            ]
+        }
+    };
+    Ok(EvtTrain { modes, gear })
+}
+
+impl Hybrid {
+    /// Assembles a hybrid from a validated document; `highway` selects w_c1.
+    pub fn from_doc(doc: &VehicleDoc, highway: bool) -> Result<Hybrid> {
+        let h = doc
+            .hybrid
+            .as_ref()
+            .ok_or_else(|| SimError::invalid("hybrid", "null", "a hybrid section"))?;
+        let base = Conventional::from_doc(doc);
+        let layout = match doc.architecture {
+            ArchId::BIsg => Layout::Belt,
+            ArchId::MildCIsg => Layout::Crank,
+            ArchId::StrongCIsg => Layout::InputShaft,
+            ArchId::OneModeEvt | ArchId::TwoModeEvt => Layout::Evt(evt_train(doc)?),
+            ArchId::Conventional => {
+                return Err(SimError::invalid(
+                    "architecture",
+                    "conventional",
+                    "a hybrid architecture",
+                ))
+            }
+        };
+        let machine = ElectricMachine::from_doc(&h.traction_machine);
+        let generator = h.generator.as_ref().map(ElectricMachine::from_doc);
+        let c = &h.control;
+        let e = &base.engine;
+        let idle = e.idle_speed;
+        let start_energy_j = 0.5 * e.inertia_kg_m2 * idle * idle
+            + CRANKING_TIME_S * (-e.closed_throttle_torque(0.5 * idle)) * 0.5 * idle;
+        let mut engine_points = Vec::with_capacity(ENGINE_LEVELS + 4);
+        for i in 1..=ENGINE_LEVELS {
+            let p = 0.9 * e.peak_power_w * (i as f64 / ENGINE_LEVELS as f64).powf(1.5);
+            let w = base.optimal_speed.eval(p);
+            engine_points.push((w, (p / w).min(e.max_torque(w))));
+        }
+        for frac in [0.55, 0.75, 0.9, 1.0] {
+            let w = idle + frac * (e.peak_power_speed - idle);
+            engine_points.push((w, e.max_torque(w)));
+        }
+        let evt_engine_speeds = EVT_ENGINE_SPEEDS_RPM
+            .iter()
+            .map(|&rpm| {
+                let w = crate::units::rpm_to_rad_per_s(rpm).min(e.peak_power_speed);
+                let mut best = (0.0, 0.5 * e.max_torque(w));
+                for k in 1..=40 {
+                    let t = 0.95 * e.max_torque(w) * k as f64 / 40.0;
+                    let eff = e.efficiency(w, t);
+                    if eff > best.0 {
+                        best = (eff, t);
+                    }
+                }
+                (w, best.1)
+            })
+            .collect();
+        Ok(Hybrid {
+            arch: doc.architecture,
+            layout,
+            machine,
+            generator,
+            machine_ratio: h.machine_ratio,
+            coupling_efficiency: h.machine_coupling_efficiency,
+            battery: Battery::from_doc(&h.battery),
+            strategy: Strategy {
+                w_e: c.weight_engine,
+                w_m: c.weight_machine,
+                w_t: c.weight_transmission,
+                w_b: c.weight_battery,
+                w_c1: if highway {
+                    c.weight_recharge_base_highway
+                } else {
+                    c.weight_recharge_base_urban
+                },
+                w_c2: c.weight_recharge_slope,
+                soc_min: c.soc_min,
+                soc_max: c.soc_max,
+                soc_target: c.soc_target,
+            },
+            start_energy_j,
+            soc_initial: c.soc_initial,
+            engine_points,
+            evt_engine_speeds,
+            base,
+        })
+    }
+
+    /// The SOC the strategy steers to.
+    pub fn strategy_soc_target(&self) -> f64 {
+        self.strategy.soc_target
+    }
+
+    /// The SOC floor of the strategy.
+    pub fn strategy_soc_min(&self) -> f64 {
+        self.strategy.soc_min
+    }
+
+    /// Initial state: engine off, SOC as documented.
+    pub fn initial_state(&self) -> PowertrainState {
+        PowertrainState {
+            engine_speed: 0.0,
+            engine_on: false,
+            soc: self.soc_initial,
+        }
+    }
+
+    /// Prices the electrical side and completes a candidate; `None` if a battery limit breaks.
+    #[inline]
+    fn finish(
+        &self,
+        ctx: &Ctx,
+        mut o: Outcome,
+        p_elec_machines: f64,
+        started: bool,
+    ) -> Option<Outcome> {
+        let p_mech_machines = o.t_m * o.w_m + o.t_g * o.w_g;
+        let st = &self.strategy;
+        let b = &self.battery;
+        let p_start = if started {
+            self.start_energy_j / ctx.dt
+        } else {
+            0.0
+        };
+        let p_term = p_elec_machines + self.base.accessory_w + p_start;
+        if p_term > b.max_discharge_power_w || p_term < -b.max_charge_power_w {
+            return None;
+        }
+        // SOC window: no propulsion from the battery at the floor, no charging at the ceiling.
+        if (ctx.soc <= st.soc_min && p_mech_machines > 1e-9)
+            || (ctx.soc >= st.soc_max && p_term < 0.0)
+        {
+            return None;
+        }
+        let current = b.current_for_terminal_power(ctx.soc, p_term)?;
+        let loss_b = b.internal_loss_w(ctx.soc, current);
+        let loss_e = if o.engine_on {
+            o.fuel * GASOLINE_LHV_J_PER_G - o.t_e * o.w_e
+        } else {
+            0.0
+        } + p_start;
+        o.p_term = p_term;
+        o.current = current;
+        o.cost = st.w_e * loss_e
+            + st.w_m * (o.loss_m + o.loss_g)
+            + st.w_t * (o.trans_loss + o.conv_loss)
+            + st.w_b * loss_b
+            + ctx.s_equiv * p_term;
+        Some(o)
+    }
+
+    /// Solves one step with the loss-minimizing strategy and advances `state`.
+    pub fn step(&self, state: &mut PowertrainState, d: &StepDemand) -> StepResult {
+        let c = &self.base.chassis;
+        let v = d.speed_mps;
+        let r = c.wheel_radius_m;
+        let road = c.road_load(v, d.grade);
+        let m_eq = c.equivalent_mass_kg();
+        let f_req = road.total_n() + m_eq * d.accel_mps2;
+        let w_wheel = v / r;
+        let w_out = w_wheel * self.base.final_drive.ratio;
+        let t_wheel_req = f_req * r;
+        let st = &self.strategy;
+        let ctx = Ctx {
+            v,
+            w_wheel,
+            w_out,
+            t_wheel_req,
+            p_demand: (self.base.final_drive.input_torque(t_wheel_req) * w_out).max(0.0),
+            soc: state.soc,
+            dt: d.dt_s,
+            w_prev: state.engine_speed,
+            engine_was_on: state.engine_on,
+            s_equiv: st.w_c1 + st.w_c2 * (state.soc - st.soc_target),
+            torque_fraction: d.engine_torque_fraction,
+        };
+
+        let mut best: Option<Outcome> = None;
+        let mut consider = |o: Option<Outcome>| {
+            if let Some(o) = o {
+                if best.is_none_or(|b| o.cost < b.cost) {
+                    best = Some(o);
+                }
+            }
+        };
+        let shares: &[f64] = if t_wheel_req < 0.0 {
+            &REGEN_SHARES
+        } else {
+            &[1.0]
+        };
+        for &share in shares {
+            self.candidates(&ctx, t_wheel_req * share, &mut consider);
+        }
+        if best.is_none() && t_wheel_req > 0.0 {
+            // Demand beyond reach: find the largest deliverable share by bisection.
+            let (mut lo, mut hi) = (0.0, 1.0);
+            for _ in 0..12 {
+                let mid = 0.5 * (lo + hi);
+                let mut found: Option<Outcome> = None;
+                self.candidates(&ctx, t_wheel_req * mid, &mut |o: Option<Outcome>| {
+                    if let Some(o) = o {
+                        if found.is_none_or(|b| o.cost < b.cost) {
+                            found = Some(o);
+                        }
+                    }
+                });
+                if found.is_some() {
+                    lo = mid;
+                    best = found;
+                } else {
+                    hi = mid;
+                }
+            }
+        }
+        // Nothing at all is feasible (battery exhausted at rest, say): coast with the engine off
+        // and the battery feeding the accessories.
+        let o = best.unwrap_or_else(|| {
+            let mut o = Outcome {
+                t_wheel: 0.0,
+                ..Default::default()
+            };
+            o.p_term = self.base.accessory_w;
+            o.current = self
+                .battery
+                .current_for_terminal_power(ctx.soc, o.p_term)
+                .unwrap_or(0.0);
+            o
+        });
+        self.apply(state, d, &ctx, f_req, &road, m_eq, o)
+    }
+
+    /// Enumerates the candidates that deliver wheel torque `t_wheel` (the rest of a braking
+    /// demand goes to the friction brakes).
+    fn candidates(&self, ctx: &Ctx, t_wheel: f64, consider: &mut impl FnMut(Option<Outcome>)) {
+        match &self.layout {
+            Layout::Belt | Layout::Crank => self.mild_candidates(ctx, t_wheel, consider),
+            Layout::InputShaft => self.strong_candidates(ctx, t_wheel, consider),
+            Layout::Evt(train) => self.evt_candidates(train, ctx, t_wheel, consider),
+        }
+    }
+
+    /// Loss and electrical power (W) of machine `m` at (`w`, `t`). An induction machine asked
+    /// for no torque is de-energized: no magnets, so no drag losses beyond bearings (the map's
+    /// zero-torque entries are placeholders); a PM machine keeps its iron losses.
+    #[inline]
+    fn machine_power(m: &ElectricMachine, w: f64, t: f64) -> (f64, f64) {
+        if t == 0.0 && *m.machine_type() == MachineType::Induction {
+            return (0.0, 0.0);
+        }
+        let loss = m.loss_w(w, t);
+        (loss, t * w + loss)
+    }
+
+    /// Machine torque on the crank for machine torque `t_m`, and the coupling loss (W).
+    #[inline]
+    fn crank_torque(&self, t_m: f64, w_m: f64) -> (f64, f64) {
+        let eta = self.coupling_efficiency;
+        let ideal = t_m * self.machine_ratio;
+        let t_c = if t_m >= 0.0 { ideal * eta } else { ideal / eta };
+        let w_e = w_m / self.machine_ratio;
+        (t_c, t_m * w_m - t_c * w_e)
+    }
+
+    fn mild_candidates(&self, ctx: &Ctx, t_wheel: f64, consider: &mut impl FnMut(Option<Outcome>)) {
+        let b = &self.base;
+        let e = &b.engine;
+        let t_out = b.final_drive.input_torque(t_wheel);
+        let locked = b
+            .converter
+            .as_ref()
+            .is_none_or(|tc| ctx.v >= tc.lockup_speed_mps);
+        if ctx.v <= 0.0 || (t_wheel <= 0.0 && !locked) {
+            // Engine stopped (at rest, or coasting below lock-up): brakes hold the car.
+            consider(self.finish(
+                ctx,
+                Outcome {
+                    t_wheel: 0.0,
+                    ..Default::default()
+                },
+                0.0,
+                false,
+            ));
+            return;
+        }
+        let opt = b.optimal_speed.eval(ctx.p_demand);
+        let ratio = b.cvt.scheduled_ratio(ctx.w_out, ctx.p_demand, opt);
+        // Crank-side torque need (without the machine) and the converter loss.
+        let (w, t_need, conv_loss, t_wheel_dl, trans) = if locked {
+            let rt = ratio
+                .max(e.idle_speed / ctx.w_out)
+                .min(e.max_speed / ctx.w_out);
+            let w = rt * ctx.w_out;
+            let t_var = b.cvt.variator_input_torque(t_out, rt);
+            let belt = t_var * w - t_out * ctx.w_out;
+            (
+                w,
+                t_var + b.cvt.spin_torque(w),
+                0.0,
+                t_wheel,
+                belt + b.cvt.spin_torque(w) * w,
+            )
+        } else {
+            let Some(tc) = &b.converter else { return };
+            let w_t = ratio * ctx.w_out;
+            let t_t_req = b.cvt.variator_input_torque(t_out, ratio);
+            let creep = tc.at_speeds(e.idle_speed, w_t);
+            let p = if t_t_req > creep.turbine_torque {
+                tc.for_turbine(w_t, t_t_req)
+            } else {
+                creep
+            };
+            let w = p.pump_speed.clamp(e.idle_speed, e.max_speed);
+            let t_out_dl = b.cvt.variator_output_torque(p.turbine_torque, ratio);
+            let belt = p.turbine_torque * w_t - t_out_dl * ctx.w_out;
+            (
+                w,
+                p.pump_torque + b.cvt.spin_torque(w),
+                p.pump_torque * w - p.turbine_torque * w_t,
+                b.final_drive.output_torque(t_out_dl),
+                belt + b.cvt.spin_torque(w) * w,
+            )
+        };
+        let started = !ctx.engine_was_on;
+        let w_from = if started { e.idle_speed } else { ctx.w_prev };
+        let j =
+            e.inertia_kg_m2 + self.machine.inertia_kg_m2 * self.machine_ratio * self.machine_ratio;
+        let p_j = j * (w * w - w_from * w_from) / (2.0 * ctx.dt);
+        let t_need = t_need + p_j / w;
+        let w_m = w * self.machine_ratio;
+        let t_m_max = self.machine.max_torque(w_m);
+        let fuel_cut = t_wheel <= 0.0;
+        let t_max = e.max_torque(w) * ctx.torque_fraction;
+        for split in SPLITS {
+            let t_m = split * t_m_max;
+            if fuel_cut && t_m > 0.0 {
+                continue;
+            }
+            let (t_mc, coupling) = self.crank_torque(t_m, w_m);
+            let mut t_e = t_need - t_mc;
+            let mut t_w = t_wheel_dl;
+            let fuel;
+            if fuel_cut {
+                // Fuel off, engine motored: it absorbs down to its closed-throttle torque; the
+                // brakes take what the engine and machine do not.
+                let t_ct = e.closed_throttle_torque(w);
+                if t_e > 0.0 {
+                    continue;
+                }
+                if t_e < t_ct {
+                    // Shortfall in braking absorbed by the friction brakes: reduce the
+                    // driveline's share of the braking torque.
+                    t_e = t_ct;
+                    let t_var_dl = t_ct + t_mc - b.cvt.spin_torque(w) - p_j / w;
+                    let rt = w / ctx.w_out;
+                    t_w = b
+                        .final_drive
+                        .output_torque(b.cvt.variator_output_torque(t_var_dl, rt));
+                    let t_out_dl = b.final_drive.input_torque(t_w);
+                    let belt = t_var_dl * w - t_out_dl * ctx.w_out;
+                    let o = Outcome {
+                        engine_on: true,
+                        w_e: w,
+                        t_e,
+                        w_m,
+                        t_m,
+                        loss_m: Self::machine_power(&self.machine, w_m, t_m).0,
+                        trans_loss: belt + b.cvt.spin_torque(w) * w + coupling,
+                        conv_loss,
+                        t_wheel: t_w,
+                        ratio: rt,
+                        p_j,
+                        ..Default::default()
+                    };
+                    consider(self.finish(
+                        ctx,
+                        o,
+                        Self::machine_power(&self.machine, w_m, t_m).1,
+                        started,
+                    ));
+                    continue;
+                }
+                fuel = 0.0;
+            } else {
+                if t_e < 0.0 || t_e > t_max {
+                    continue;
+                }
+                fuel = e.fuel_rate(w, t_e);
+            }
+            let o = Outcome {
+                engine_on: true,
+                w_e: w,
+                t_e,
+                fuel,
+                w_m,
+                t_m,
+                loss_m: Self::machine_power(&self.machine, w_m, t_m).0,
+                trans_loss: trans + coupling,
+                conv_loss,
+                t_wheel: t_w,
+                ratio: w / ctx.w_out.max(1e-9),
+                p_j,
+                ..Default::default()
+            };
+            consider(self.finish(
+                ctx,
+                o,
+                Self::machine_power(&self.machine, w_m, t_m).1,
+                started,
+            ));
+        }
+    }
+
+    fn strong_candidates(
+        &self,
+        ctx: &Ctx,
+        t_wheel: f64,
+        consider: &mut impl FnMut(Option<Outcome>),
+    ) {
+        let b = &self.base;
+        let e = &b.engine;
+        let t_out = b.final_drive.input_torque(t_wheel);
+        if ctx.v <= 0.0 {
+            consider(self.finish(
+                ctx,
+                Outcome {
+                    t_wheel: 0.0,
+                    ..Default::default()
+                },
+                0.0,
+                false,
+            ));
+            return;
+        }
+        // Electric drive or regeneration: clutch open, engine off, CVT on its schedule.
+        let opt = b.optimal_speed.eval(ctx.p_demand);
+        let ratio = b.cvt.scheduled_ratio(ctx.w_out, ctx.p_demand, opt);
+        let ev = |rt: f64| -> Option<(Outcome, f64)> {
+            let w_in = rt * ctx.w_out;
+            let w_m = w_in * self.machine_ratio;
+            let t_var = b.cvt.variator_input_torque(t_out, rt);
+            let t_in = t_var + b.cvt.spin_torque(w_in);
+            let t_m = t_in / self.machine_ratio;
+            if t_m.abs() > self.machine.max_torque(w_m) {
+                return None;
+            }
+            let trans = t_var * w_in - t_out * ctx.w_out + b.cvt.spin_torque(w_in) * w_in;
+            let o = Outcome {
+                w_m,
+                t_m,
+                loss_m: self.machine.loss_w(w_m, t_m),
+                trans_loss: trans,
+                t_wheel,
+                ratio: rt,
+                ..Default::default()
+            };
+            Some((o, self.machine.electrical_power_w(w_m, t_m)))
+        };
+        if let Some((o, p)) = ev(ratio) {
+            consider(self.finish(ctx, o, p, false));
+        }
+        if t_wheel <= 0.0 {
+            return;
+        }
+        // Engine on, clutch closed (or slipping at launch), machine assisting or charging.
+        let started = !ctx.engine_was_on;
+        for &(w_pt, t_pt) in &self.engine_points {
+            let rt = (w_pt / ctx.w_out).clamp(b.cvt.min_ratio, b.cvt.max_ratio);
+            let w_in = rt * ctx.w_out;
+            let slipping = w_in < e.idle_speed;
+            let w = if slipping {
+                e.idle_speed.max(w_pt.min(1.5 * e.idle_speed))
+            } else {
+                w_in
+            };
+            if w > e.max_speed {
+                continue;
+            }
+            let t_e = (t_pt * w_pt / w).min(e.max_torque(w) * ctx.torque_fraction);
+            let w_from = if started { e.idle_speed } else { ctx.w_prev };
+            let p_j = e.inertia_kg_m2 * (w * w - w_from * w_from) / (2.0 * ctx.dt);
+            let t_clutch = t_e - p_j / w;
+            let w_m = w_in * self.machine_ratio;
+            let t_var = b.cvt.variator_input_torque(t_out, rt);
+            let t_in = t_var + b.cvt.spin_torque(w_in);
+            let t_m = (t_in - t_clutch) / self.machine_ratio;
+            if t_m.abs() > self.machine.max_torque(w_m) || t_clutch < 0.0 {
+                continue;
+            }
+            let slip = t_clutch * (w - w_in);
+            let trans = t_var * w_in - t_out * ctx.w_out + b.cvt.spin_torque(w_in) * w_in;
+            let o = Outcome {
+                engine_on: true,
+                w_e: w,
+                t_e,
+                fuel: e.fuel_rate(w, t_e),
+                w_m,
+                t_m,
+                loss_m: self.machine.loss_w(w_m, t_m),
+                trans_loss: trans,
+                conv_loss: slip,
+                t_wheel,
+                ratio: rt,
+                p_j,
+                ..Default::default()
+            };
+            consider(self.finish(ctx, o, self.machine.electrical_power_w(w_m, t_m), started));
+        }
+    }
+
+    fn evt_candidates(
+        &self,
+        train: &EvtTrain,
+        ctx: &Ctx,
+        t_wheel: f64,
+        consider: &mut impl FnMut(Option<Outcome>),
+    ) {
+        let b = &self.base;
+        let e = &b.engine;
+        let Some(gen) = &self.generator else { return };
+        let t_out = b.final_drive.input_torque(t_wheel);
+        let t_o = train.gear.input_torque(t_out);
+        let trans = t_o * ctx.w_out - t_out * ctx.w_out;
+        let started = !ctx.engine_was_on;
+        let mut speeds = [0.0; 8];
+        let mut load = [0.0; 2];
+        for mode in &train.modes {
+            let n = mode.n_shafts;
+            // Machine torques are linear: T_i = a_i·T_engine,net + (load share)_i.
+            mode.compiled.torques(&[0.0, -t_o], &mut load);
+            let mut eval = |w_e: f64, t_e: f64, t_net: f64, p_j: f64, on: bool, speeds: &[f64]| {
+                let (w1, w2) = (speeds[mode.mg1], speeds[mode.mg2]);
+                let t1 = mode.per_engine[0] * t_net + load[0];
+                let t2 = mode.per_engine[1] * t_net + load[1];
+                if t1.abs() > gen.max_torque(w1) * 1.000_001
+                    || t2.abs() > self.machine.max_torque(w2) * 1.000_001
+                {
+                    return;
+                }
+                let (l1, p1) = Self::machine_power(gen, w1, t1);
+                let (l2, p2) = Self::machine_power(&self.machine, w2, t2);
+                let o = Outcome {
+                    engine_on: on,
+                    w_e,
+                    t_e,
+                    fuel: if on { e.fuel_rate(w_e, t_e) } else { 0.0 },
+                    w_m: w2,
+                    t_m: t2,
+                    loss_m: l2,
+                    w_g: w1,
+                    t_g: t1,
+                    loss_g: l1,
+                    trans_loss: trans,
+                    t_wheel,
+                    mode: mode.id,
+                    p_j,
+                    ..Default::default()
+                };
+                consider(self.finish(ctx, o, p1 + p2, on && started));
+            };
+            // Engine off (held at rest by its one-way clutch): the machines carry everything.
+            mode.compiled.speeds(&[ctx.w_out, 0.0], &mut speeds[..n]);
+            if speeds[mode.mg1].abs() <= gen.max_speed()
+                && speeds[mode.mg2].abs() <= self.machine.max_speed()
+            {
+                eval(0.0, 0.0, 0.0, 0.0, false, &speeds[..n]);
+            }
+            if t_wheel <= 0.0 || ctx.v <= 0.0 {
+                continue;
+            }
+            // Engine on: for each candidate speed, the engine torques the machines can react
+            // form an interval; try its ends, its middle and the speed's best-efficiency torque.
+            for &(w_e, t_best) in &self.evt_engine_speeds {
+                mode.compiled.speeds(&[ctx.w_out, w_e], &mut speeds[..n]);
+                let (w1, w2) = (speeds[mode.mg1], speeds[mode.mg2]);
+                if w1.abs() > gen.max_speed() || w2.abs() > self.machine.max_speed() {
+                    continue;
+                }
+                let w_from = if started { e.idle_speed } else { ctx.w_prev };
+                let p_j = e.inertia_kg_m2 * (w_e * w_e - w_from * w_from) / (2.0 * ctx.dt);
+                let (mut lo, mut hi) = (
+                    0.0 - p_j / w_e,
+                    e.max_torque(w_e) * ctx.torque_fraction - p_j / w_e,
+                );
+                for (a, c, lim) in [
+                    (mode.per_engine[0], load[0], gen.max_torque(w1)),
+                    (mode.per_engine[1], load[1], self.machine.max_torque(w2)),
+                ] {
+                    if a.abs() < 1e-12 {
+                        if c.abs() > lim {
+                            hi = lo - 1.0;
+                        }
+                        continue;
+                    }
+                    let (x, y) = ((-lim - c) / a, (lim - c) / a);
+                    lo = lo.max(x.min(y));
+                    hi = hi.min(x.max(y));
+                }
+                if hi < lo {
+                    continue;
+                }
+                let best = (t_best - p_j / w_e).clamp(lo, hi);
+                for t_net in [lo, hi, 0.5 * (lo + hi), best] {
+                    let t_e = t_net + p_j / w_e;
+                    if t_e <= 0.0 {
+                        continue;
+                    }
+                    eval(w_e, t_e, t_net, p_j, true, &speeds[..n]);
+                }
+            }
+        }
+    }
+
+    #[allow(clippy::too_many_arguments)]
+    fn apply(
+        &self,
+        state: &mut PowertrainState,
+        d: &StepDemand,
+        ctx: &Ctx,
+        f_req: f64,
+        road: &crate::components::chassis::RoadLoad,
+        m_eq: f64,
+        o: Outcome,
+    ) -> StepResult {
+        let dt = d.dt_s;
+        let started = o.engine_on && !state.engine_on;
+        let cold = if d.cold_start {
+            self.base.cold_start.0 * (-d.time_s / self.base.cold_start.1).exp()
+        } else {
+            0.0
+        };
+        let fuel_rate = o.fuel * (1.0 + cold);
+        let fuel_j = fuel_rate * dt * GASOLINE_LHV_J_PER_G;
+        // Engine kinetic energy: on-steps count it in p_j; a stop dissipates what was left.
+        let e = &self.base.engine;
+        let j_total = match self.layout {
+            Layout::Belt | Layout::Crank => {
+                e.inertia_kg_m2
+                    + self.machine.inertia_kg_m2 * self.machine_ratio * self.machine_ratio
+            }
+            _ => e.inertia_kg_m2,
+        };
+        let stop_ke = if !o.engine_on && state.engine_on {
+            0.5 * j_total * state.engine_speed * state.engine_speed
+        } else {
+            0.0
+        };
+        let p_start = if started {
+            self.start_energy_j / dt
+        } else {
+            0.0
+        };
+        let soc_next = self.battery.soc_after(state.soc, o.current, dt);
+        let chem = self.battery.chemical_power_w(state.soc, o.current);
+        let loss_b = self.battery.internal_loss_w(state.soc, o.current);
+        let diff = o.t_wheel - ctx.t_wheel_req;
+        let (brake_w, shortfall) = if diff >= 0.0 {
+            (diff * ctx.w_wheel, 0.0)
+        } else {
+            (0.0, -diff / self.base.chassis.wheel_radius_m)
+        };
+        let t_fd_in = self.base.final_drive.input_torque(o.t_wheel);
+        let fd_loss = t_fd_in * ctx.w_out - o.t_wheel * ctx.w_wheel;
+        let kinetic = m_eq * d.accel_mps2 * ctx.v * dt + o.p_j * dt - stop_ke;
+        state.soc = soc_next;
+        state.engine_on = o.engine_on;
+        state.engine_speed = if o.engine_on { o.w_e } else { 0.0 };
+        StepResult {
+            required_force_n: f_req,
+            shortfall_n: if f_req > 0.0 { shortfall } else { 0.0 },
+            engine_speed: o.w_e,
+            engine_torque: o.t_e,
+            fuel_rate_g_per_s: fuel_rate,
+            cold_extra_g_per_s: o.fuel * cold,
+            ratio: o.ratio,
+            locked: true,
+            fuel_cut: o.engine_on && o.fuel == 0.0,
+            wheel_power_w: o.t_wheel * ctx.w_wheel,
+            brake_power_w: brake_w,
+            engine_on: o.engine_on,
+            engine_started: started,
+            soc: soc_next,
+            battery_power_w: o.p_term,
+            machine_speed: o.w_m,
+            machine_torque: o.t_m,
+            generator_speed: o.w_g,
+            generator_torque: o.t_g,
+            mode: o.mode,
+            energy: StepEnergy {
+                fuel: fuel_j,
+                aero: road.aero_n * ctx.v * dt,
+                rolling: road.rolling_n * ctx.v * dt,
+                grade: road.grade_n * ctx.v * dt,
+                kinetic,
+                engine_loss: fuel_j - o.t_e * o.w_e * dt + p_start * dt + stop_ke,
+                converter_loss: o.conv_loss * dt,
+                transmission_loss: o.trans_loss * dt,
+                final_drive_loss: fd_loss * dt,
+                brake_loss: brake_w * dt,
+                accessory: self.base.accessory_w * dt,
+                battery: chem * dt,
+                machine_loss: (o.loss_m + o.loss_g) * dt,
+                battery_loss: loss_b * dt,
+            },
+        }
+    }
+}
