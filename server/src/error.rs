@@ -41,7 +41,7 @@ pub enum ApiError {
 pub struct ErrorBody {
     /// Machine-readable kind: `invalid_field`, `parse`, `unknown_id`, `unsupported`,
     /// `unknown_field`, `malformed_json`, `invalid_body`, `payload_too_large`,
-    /// `unsupported_media_type`, `internal`.
+    /// `unsupported_media_type`, `not_found` (no such API path), `internal`.
     pub kind: String,
     /// Dotted path of the offending field, when there is one.
     #[serde(skip_serializing_if = "Option::is_none")]
