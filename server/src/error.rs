@@ -183,6 +183,13 @@ mod tests {
     }
 
     #[test]
+    fn unsupported_is_422() {
+        let e = ApiError::from(SimError::Unsupported { what: "x".into() });
+        assert_eq!(e.status(), StatusCode::UNPROCESSABLE_ENTITY);
+        assert_eq!(e.body().kind, "unsupported");
+    }
+
+    #[test]
     fn unknown_id_is_404_and_lists_the_known_ids() {
         let e = ApiError::from(SimError::UnknownId {
             kind: "cycle".into(),

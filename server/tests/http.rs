@@ -227,17 +227,6 @@ async fn unknown_cycle_is_404() {
 }
 
 #[tokio::test]
-async fn architecture_without_a_model_is_422_unsupported() {
-    let (status, body) = post_json(
-        "/api/simulate",
-        r#"{"arch": "two-mode-evt", "cycle": "ftp75"}"#,
-    )
-    .await;
-    assert_eq!(status, StatusCode::UNPROCESSABLE_ENTITY);
-    assert_eq!(body["error"]["kind"], "unsupported");
-}
-
-#[tokio::test]
 async fn unknown_api_path_is_a_json_404() {
     let (status, body) = get("/api/nope").await;
     assert_eq!(status, StatusCode::NOT_FOUND);

@@ -5,7 +5,7 @@ use sim_core::analysis::fuel_economy::{Composite, CycleEconomy};
 use sim_core::analysis::{fuel_economy, FuelEconomyReport};
 use sim_core::presets::preset;
 use sim_core::sim::Method;
-use sim_core::ArchId;
+use sim_core::{ArchId, VehicleDoc};
 
 /// One entry of the architecture picker.
 #[derive(Debug, Clone, PartialEq)]
@@ -72,11 +72,16 @@ const PAPER_CONVENTIONAL_MPG: [f64; 3] = [22.2, 28.2, 24.6];
 /// the message to show in place of the table.
 pub fn economy(arch: ArchId) -> Result<EconomyView, String> {
     let doc = preset(arch).map_err(|e| e.to_string())?;
-    let report = fuel_economy(&doc, Method::Kinematic).map_err(|e| e.to_string())?;
+    economy_of(&doc)
+}
+
+/// Runs the EPA fuel-economy tests (kinematic method) for a vehicle document.
+pub fn economy_of(doc: &VehicleDoc) -> Result<EconomyView, String> {
+    let report = fuel_economy(doc, Method::Kinematic).map_err(|e| e.to_string())?;
     Ok(economy_view(
         &doc.name,
         &report,
-        arch == ArchId::Conventional,
+        doc.architecture == ArchId::Conventional,
     ))
 }
 
@@ -168,9 +173,11 @@ mod tests {
     }
 
     #[test]
-    fn an_architecture_without_a_model_gives_a_message_not_a_panic() {
-        let message = economy(ArchId::TwoModeEvt).expect_err("not simulated yet");
-        assert!(message.contains("two-mode-evt"), "{message}");
+    fn an_invalid_vehicle_gives_a_message_not_a_panic() {
+        let mut doc = preset(ArchId::Conventional).expect("preset");
+        doc.mass_kg = -1.0;
+        let message = economy_of(&doc).expect_err("invalid mass");
+        assert!(message.contains("mass_kg"), "{message}");
     }
 
     #[test]
