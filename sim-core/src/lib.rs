@@ -24,6 +24,7 @@ pub mod cycles;
 pub mod error;
 pub mod fuel;
 pub mod interp;
+pub mod optimize;
 pub mod presets;
 pub mod sim;
 pub mod units;
