@@ -128,6 +128,9 @@ pub fn paper_control() -> ControlDoc {
         soc_max: 0.68,
         soc_target: 0.60,
         soc_initial: 0.60,
+        // Belt and crank mild hybrids hold the converter clutch applied in deceleration, with
+        // fuel cut-off, to low speed for regeneration (GM BAS: down to about 15 km/h).
+        coast_lockup_speed_kph: 15.0,
     }
 }
 

@@ -119,6 +119,9 @@ pub struct ControlDoc {
     pub soc_target: f64,
     /// Initial SOC of a single run.
     pub soc_initial: f64,
+    /// Mild hybrids (with a converter): the lock-up clutch stays closed in deceleration down to
+    /// this speed while the engine spins, so the crank machine can regenerate, km/h.
+    pub coast_lockup_speed_kph: f64,
 }
 
 /// Final drive (differential) parameters.
@@ -431,6 +434,138 @@ impl VehicleDoc {
             1.0,
             2000.0,
         );
+        let needs_hybrid = self.architecture != ArchId::Conventional;
+        match (&self.hybrid, needs_hybrid) {
+            (None, true) => c.push(SimError::invalid(
+                "hybrid",
+                "null",
+                format!("a hybrid section for architecture `{}`", self.architecture),
+            )),
+            (Some(_), false) => c.push(SimError::invalid(
+                "hybrid",
+                "present",
+                "absent for the conventional architecture",
+            )),
+            _ => {}
+        }
+        if let Some(h) = &self.hybrid {
+            c.extend(h.traction_machine.validate("hybrid.traction_machine"));
+            if let Some(g) = &h.generator {
+                c.extend(g.validate("hybrid.generator"));
+            }
+            c.extend(h.battery.validate("hybrid.battery"));
+            check(c, "hybrid.machine_ratio", h.machine_ratio, 0.2, 5.0);
+            check(
+                c,
+                "hybrid.machine_coupling_efficiency",
+                h.machine_coupling_efficiency,
+                0.5,
+                1.0,
+            );
+            let evt_arch = matches!(self.architecture, ArchId::OneModeEvt | ArchId::TwoModeEvt);
+            match (&h.evt, evt_arch) {
+                (None, true) => c.push(SimError::invalid(
+                    "hybrid.evt",
+                    "null",
+                    "gear sets for an EVT",
+                )),
+                (Some(_), false) => c.push(SimError::invalid(
+                    "hybrid.evt",
+                    "present",
+                    "absent for a parallel hybrid",
+                )),
+                (Some(evt), true) => {
+                    let need = if self.architecture == ArchId::OneModeEvt {
+                        1
+                    } else {
+                        2
+                    };
+                    if evt.ring_over_sun.len() != need {
+                        c.push(SimError::invalid(
+                            "hybrid.evt.ring_over_sun",
+                            format!("{} gear sets", evt.ring_over_sun.len()),
+                            format!("exactly {need}"),
+                        ));
+                    }
+                    for (i, r) in evt.ring_over_sun.iter().enumerate() {
+                        check(c, &format!("hybrid.evt.ring_over_sun[{i}]"), *r, 1.2, 5.0);
+                    }
+                    check(
+                        c,
+                        "hybrid.evt.motor_reduction_ratio",
+                        evt.motor_reduction_ratio,
+                        0.2,
+                        10.0,
+                    );
+                    check(
+                        c,
+                        "hybrid.evt.gear_efficiency",
+                        evt.gear_efficiency,
+                        0.8,
+                        1.0,
+                    );
+                    if h.generator.is_none() {
+                        c.push(SimError::invalid(
+                            "hybrid.generator",
+                            "null",
+                            "a second machine (MG1) for an EVT",
+                        ));
+                    }
+                }
+                (None, false) => {}
+            }
+            if !evt_arch && h.generator.is_some() {
+                c.push(SimError::invalid(
+                    "hybrid.generator",
+                    "present",
+                    "absent for a single-machine hybrid",
+                ));
+            }
+            let k = &h.control;
+            for (name, v) in [
+                ("weight_engine", k.weight_engine),
+                ("weight_machine", k.weight_machine),
+                ("weight_transmission", k.weight_transmission),
+                ("weight_battery", k.weight_battery),
+                ("weight_recharge_base_urban", k.weight_recharge_base_urban),
+                (
+                    "weight_recharge_base_highway",
+                    k.weight_recharge_base_highway,
+                ),
+            ] {
+                check(c, &format!("hybrid.control.{name}"), v, 0.0, 10.0);
+            }
+            check(
+                c,
+                "hybrid.control.weight_recharge_slope",
+                k.weight_recharge_slope,
+                -50.0,
+                50.0,
+            );
+            check(c, "hybrid.control.soc_min", k.soc_min, 0.05, 0.95);
+            check(
+                c,
+                "hybrid.control.soc_max",
+                k.soc_max,
+                k.soc_min + 0.01,
+                0.98,
+            );
+            check(
+                c,
+                "hybrid.control.soc_target",
+                k.soc_target,
+                k.soc_min,
+                k.soc_max,
+            );
+            check(c, "hybrid.control.soc_initial", k.soc_initial, 0.05, 0.98);
+            check(
+                c,
+                "hybrid.control.coast_lockup_speed_kph",
+                k.coast_lockup_speed_kph,
+                0.0,
+                120.0,
+            );
+        }
         e
     }
 }

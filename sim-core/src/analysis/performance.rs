@@ -271,7 +271,7 @@ fn hybrid_performance(h: &Hybrid, arch: ArchId) -> PerformanceReport {
     let m_eq = c.equivalent_mass_kg();
     let tau = h.base.engine.torque_build_up_time_s;
     let st = PowertrainState {
-        soc: h.strategy_soc_target(),
+        soc: h.strategy_soc_min(),
         ..h.initial_state()
     };
     let (mut v, mut t, mut a_prev) = (0.0_f64, 0.0_f64, 0.0_f64);

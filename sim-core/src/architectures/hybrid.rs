@@ -120,6 +120,8 @@ pub struct Hybrid {
     pub start_energy_j: f64,
     /// Initial SOC.
     pub soc_initial: f64,
+    /// Mild hybrids: lowest speed at which the lock-up clutch stays closed in deceleration, m/s.
+    pub coast_lockup_speed_mps: f64,
     /// Engine candidates (speed rad/s, torque N·m): best-efficiency line and full load.
     engine_points: Vec<(f64, f64)>,
     /// EVT engine speed candidates (rad/s) with each speed's best-efficiency torque (N·m).
@@ -339,6 +341,7 @@ impl Hybrid {
             },
             start_energy_j,
             soc_initial: c.soc_initial,
+            coast_lockup_speed_mps: c.coast_lockup_speed_kph / 3.6,
             engine_points,
             evt_engine_speeds,
             base,
@@ -524,10 +527,12 @@ impl Hybrid {
         let b = &self.base;
         let e = &b.engine;
         let t_out = b.final_drive.input_torque(t_wheel);
-        let locked = b
-            .converter
-            .as_ref()
-            .is_none_or(|tc| ctx.v >= tc.lockup_speed_mps);
+        // Mild hybrids keep the lock-up clutch closed while decelerating with the engine
+        // spinning, down to the coast lock-up speed, so the machine can regenerate.
+        let locked = b.converter.as_ref().is_none_or(|tc| {
+            ctx.v >= tc.lockup_speed_mps
+                || (t_wheel <= 0.0 && ctx.engine_was_on && ctx.v >= self.coast_lockup_speed_mps)
+        });
         if ctx.v <= 0.0 || (t_wheel <= 0.0 && !locked) {
             // Engine stopped (at rest, or coasting below lock-up): brakes hold the car.
             consider(self.finish(

@@ -30,6 +30,22 @@ pub struct Trace {
     pub wheel_power_kw: Vec<f64>,
     /// Friction brake power, kW.
     pub brake_power_kw: Vec<f64>,
+    /// Engine running (1) or stopped (0).
+    pub engine_on: Vec<u8>,
+    /// Battery state of charge at the end of the step (0 without a battery).
+    pub soc: Vec<f64>,
+    /// Battery terminal power, kW (positive = discharge).
+    pub battery_power_kw: Vec<f64>,
+    /// Traction machine speed, rpm.
+    pub machine_speed_rpm: Vec<f64>,
+    /// Traction machine torque, N·m.
+    pub machine_torque_nm: Vec<f64>,
+    /// Second machine (EVT MG1) speed, rpm.
+    pub generator_speed_rpm: Vec<f64>,
+    /// Second machine torque, N·m.
+    pub generator_torque_nm: Vec<f64>,
+    /// EVT mode (0 where not applicable).
+    pub mode: Vec<u8>,
 }
 
 impl Trace {
@@ -47,6 +63,14 @@ impl Trace {
             lockup: Vec::with_capacity(n),
             wheel_power_kw: v(),
             brake_power_kw: v(),
+            engine_on: Vec::with_capacity(n),
+            soc: v(),
+            battery_power_kw: v(),
+            machine_speed_rpm: v(),
+            machine_torque_nm: v(),
+            generator_speed_rpm: v(),
+            generator_torque_nm: v(),
+            mode: Vec::with_capacity(n),
         }
     }
 
@@ -63,6 +87,16 @@ impl Trace {
         self.lockup.push(u8::from(r.locked));
         self.wheel_power_kw.push(r.wheel_power_w / 1000.0);
         self.brake_power_kw.push(r.brake_power_w / 1000.0);
+        self.engine_on.push(u8::from(r.engine_on));
+        self.soc.push(r.soc);
+        self.battery_power_kw.push(r.battery_power_w / 1000.0);
+        self.machine_speed_rpm
+            .push(rad_per_s_to_rpm(r.machine_speed));
+        self.machine_torque_nm.push(r.machine_torque);
+        self.generator_speed_rpm
+            .push(rad_per_s_to_rpm(r.generator_speed));
+        self.generator_torque_nm.push(r.generator_torque);
+        self.mode.push(r.mode);
     }
 
     /// Number of rows.
@@ -78,12 +112,12 @@ impl Trace {
     /// The trace as CSV with a unit-suffixed header.
     pub fn to_csv(&self) -> String {
         let mut s = String::from(
-            "time_s,target_speed_kph,speed_kph,engine_speed_rpm,engine_torque_nm,engine_power_kw,fuel_rate_g_per_s,cvt_ratio,lockup,wheel_power_kw,brake_power_kw\n",
+            "time_s,target_speed_kph,speed_kph,engine_speed_rpm,engine_torque_nm,engine_power_kw,fuel_rate_g_per_s,cvt_ratio,lockup,wheel_power_kw,brake_power_kw,engine_on,soc,battery_power_kw,machine_speed_rpm,machine_torque_nm,generator_speed_rpm,generator_torque_nm,mode\n",
         );
         for i in 0..self.len() {
             let _ = writeln!(
                 s,
-                "{:.2},{:.3},{:.3},{:.1},{:.2},{:.3},{:.5},{:.4},{},{:.3},{:.3}",
+                "{:.2},{:.3},{:.3},{:.1},{:.2},{:.3},{:.5},{:.4},{},{:.3},{:.3},{},{:.5},{:.3},{:.1},{:.2},{:.1},{:.2},{}",
                 self.time_s[i],
                 self.target_speed_kph[i],
                 self.speed_kph[i],
@@ -94,7 +128,15 @@ impl Trace {
                 self.cvt_ratio[i],
                 self.lockup[i],
                 self.wheel_power_kw[i],
-                self.brake_power_kw[i]
+                self.brake_power_kw[i],
+                self.engine_on[i],
+                self.soc[i],
+                self.battery_power_kw[i],
+                self.machine_speed_rpm[i],
+                self.machine_torque_nm[i],
+                self.generator_speed_rpm[i],
+                self.generator_torque_nm[i],
+                self.mode[i]
             );
         }
         s
