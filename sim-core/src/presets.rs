@@ -5,7 +5,7 @@
 //! is frozen: the hybrid presets reuse it unchanged.
 
 use crate::architectures::ArchId;
-use crate::components::battery::BatteryDoc;
+use crate::components::battery::{BatteryDoc, Chemistry};
 use crate::components::electric_machine::{ElectricMachineDoc, MachineType};
 use crate::error::Result;
 use crate::vehicle::{
@@ -187,6 +187,7 @@ pub fn b_isg() -> VehicleDoc {
             // Poly-V accessory belt drives: 95-98 % (Gates belt drive design manuals).
             machine_coupling_efficiency: 0.96,
             battery: BatteryDoc {
+                chemistry: Chemistry::LiIon,
                 nominal_voltage_v: 36.0,
                 capacity_ah: 20.0,
                 max_charge_power_w: 4700.0,
@@ -217,6 +218,7 @@ pub fn mild_c_isg() -> VehicleDoc {
             machine_ratio: 1.0,
             machine_coupling_efficiency: 1.0,
             battery: BatteryDoc {
+                chemistry: Chemistry::LiIon,
                 nominal_voltage_v: 42.0,
                 capacity_ah: 55.0,
                 max_charge_power_w: 8000.0,
@@ -230,6 +232,7 @@ pub fn mild_c_isg() -> VehicleDoc {
 
 fn strong_battery() -> BatteryDoc {
     BatteryDoc {
+        chemistry: Chemistry::LiIon,
         nominal_voltage_v: 300.0,
         capacity_ah: 6.5,
         max_charge_power_w: 20000.0,

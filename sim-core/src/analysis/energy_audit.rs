@@ -37,6 +37,9 @@ pub struct EnergyAudit {
     pub machine_loss_kj: f64,
     /// Battery internal (I²R) loss, kJ.
     pub battery_loss_kj: f64,
+    /// Traction work the trace asked for and the powertrain could not deliver (kinematic
+    /// method only; it follows the trace regardless), kJ. Counted with the sources.
+    pub unmet_demand_kj: f64,
     /// Sources minus sinks, kJ.
     pub residual_kj: f64,
     /// Residual as a percentage of the sources.
@@ -62,7 +65,7 @@ impl EnergyAudit {
 
     /// Fills in the residual from the terms.
     pub fn close(mut self) -> EnergyAudit {
-        let sources = self.fuel_kj + self.battery_kj;
+        let sources = self.fuel_kj + self.battery_kj + self.unmet_demand_kj;
         self.residual_kj = sources - self.sinks_kj();
         self.residual_pct = if sources.abs() > 1e-9 {
             100.0 * self.residual_kj / sources
@@ -90,6 +93,7 @@ impl EnergyAudit {
             accessory_kj: j.accessory_kj * k,
             machine_loss_kj: j.machine_loss_kj * k,
             battery_loss_kj: j.battery_loss_kj * k,
+            unmet_demand_kj: j.unmet_demand_kj * k,
             residual_kj: 0.0,
             residual_pct: 0.0,
         }

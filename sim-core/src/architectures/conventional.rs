@@ -134,6 +134,8 @@ pub struct StepEnergy {
     pub machine_loss: f64,
     /// Battery I²R loss.
     pub battery_loss: f64,
+    /// Traction work demanded but not delivered.
+    pub unmet: f64,
 }
 
 /// State carried between steps.
@@ -330,6 +332,7 @@ impl Conventional {
             final_drive_loss: fd_loss_w * dt,
             brake_loss: brake_w * dt,
             accessory: self.accessory_w * dt,
+            unmet: out.shortfall_n * v * dt,
             ..Default::default()
         };
         out.engine_on = true;

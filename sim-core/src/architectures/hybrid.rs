@@ -33,6 +33,10 @@ use crate::vehicle::VehicleDoc;
 /// Cranking time of an engine start by the machine, s (belt and crank ISGs restart a warm
 /// engine in 0.2-0.4 s; GM BAS and Honda IMA descriptions).
 pub const CRANKING_TIME_S: f64 = 0.3;
+/// Fuel of a warm restart, as seconds of idle fuel: restart enrichment of a warm port-injected
+/// engine costs about 1-2 s of idling (Argonne National Laboratory idle-stop measurements; the
+/// often-quoted 10 s rule includes starter wear), 2 s taken.
+pub const START_FUEL_IDLE_SECONDS: f64 = 2.0;
 /// Number of engine power levels enumerated along the best-efficiency line.
 const ENGINE_LEVELS: usize = 10;
 /// Regeneration shares tried when braking.
@@ -118,6 +122,8 @@ pub struct Hybrid {
     pub strategy: Strategy,
     /// Electrical energy of one engine start, J.
     pub start_energy_j: f64,
+    /// Fuel of one engine start, g.
+    pub start_fuel_g: f64,
     /// Initial SOC.
     pub soc_initial: f64,
     /// Mild hybrids: lowest speed at which the lock-up clutch stays closed in deceleration, m/s.
@@ -340,6 +346,8 @@ impl Hybrid {
                 soc_target: c.soc_target,
             },
             start_energy_j,
+            start_fuel_g: START_FUEL_IDLE_SECONDS
+                * base.engine.fuel_rate(base.engine.idle_speed, 0.0),
             soc_initial: c.soc_initial,
             coast_lockup_speed_mps: c.coast_lockup_speed_kph / 3.6,
             engine_points,
@@ -396,11 +404,18 @@ impl Hybrid {
         }
         let current = b.current_for_terminal_power(ctx.soc, p_term)?;
         let loss_b = b.internal_loss_w(ctx.soc, current);
-        let loss_e = if o.engine_on {
-            o.fuel * GASOLINE_LHV_J_PER_G - o.t_e * o.w_e
+        let start_fuel_w = if started {
+            self.start_fuel_g * GASOLINE_LHV_J_PER_G / ctx.dt
         } else {
             0.0
-        } + p_start;
+        };
+        let loss_e = start_fuel_w
+            + if o.engine_on {
+                o.fuel * GASOLINE_LHV_J_PER_G - o.t_e * o.w_e
+            } else {
+                0.0
+            }
+            + p_start;
         o.p_term = p_term;
         o.current = current;
         o.cost = st.w_e * loss_e
@@ -892,7 +907,8 @@ impl Hybrid {
         } else {
             0.0
         };
-        let fuel_rate = o.fuel * (1.0 + cold);
+        let start_fuel_rate = if started { self.start_fuel_g / dt } else { 0.0 };
+        let fuel_rate = (o.fuel + start_fuel_rate) * (1.0 + cold);
         let fuel_j = fuel_rate * dt * GASOLINE_LHV_J_PER_G;
         // Engine kinetic energy: on-steps count it in p_j; a stop dissipates what was left.
         let e = &self.base.engine;
@@ -964,6 +980,11 @@ impl Hybrid {
                 battery: chem * dt,
                 machine_loss: (o.loss_m + o.loss_g) * dt,
                 battery_loss: loss_b * dt,
+                unmet: if f_req > 0.0 {
+                    shortfall * ctx.v * dt
+                } else {
+                    0.0
+                },
             },
         }
     }

@@ -1,5 +1,13 @@
-//! Battery pack: an internal-resistance (R_int) model built from a NiMH module map and scaled to
-//! the pack's nominal voltage and capacity.
+//! Battery pack: an internal-resistance (R_int) model built from a Li-ion cell map (default) or a
+//! NiMH module map and scaled to the pack's nominal voltage and capacity.
+//!
+//! ## Chemistry choice
+//! The presets use the Saft Li-ion cell (ADVISOR `ESS_LI7`, 3.6 V, 6 A·h, 25 °C): the NiMH
+//! module cannot deliver the paper's rated discharge powers (scaled to 300 V / 6.5 A·h its
+//! matched-load maximum V²/4R is about 23 kW against the paper's 28 kW, and 8.5 kW against
+//! 8.4 kW for the 36 V / 20 A·h pack, where the pack would lose half its voltage), while the
+//! Li-ion cell's resistance per volt and ampere-hour is about a third of it. NiMH remains
+//! selectable (`chemistry: "nimh"`).
 //!
 //! ## Model
 //! The pack is an open-circuit voltage V_oc(SOC) behind a resistance R(SOC), one value for
@@ -10,7 +18,8 @@
 //! small P; there is none when P > V_oc² / 4R, the most the pack can deliver (matched load).
 //!
 //! ## Data and scaling
-//! Base data: ADVISOR's `ESS_NIMH6`, a Panasonic spiral-wound NiMH module (6 cells, 7.2 V
+//! Li-ion: n_s = V_nom / 3.6 V cells in series and n_p = C / 6 A·h in parallel, same scaling as
+//! below. NiMH base data: ADVISOR's `ESS_NIMH6`, a Panasonic spiral-wound NiMH module (6 cells, 7.2 V
 //! nominal, 6.5 Ah rated, as in the 2000 Honda Insight and the 1998 Prius), open-circuit voltage
 //! and charge/discharge resistance against SOC at 25 °C from NREL HPPC tests (see
 //! `assets/PROVENANCE.md`). A pack of nominal voltage V_nom and capacity C is n_s = V_nom / 7.2 V
@@ -36,6 +45,23 @@ use std::sync::OnceLock;
 
 const NIMH_MAP_JSON: &str =
     include_str!("../../../assets/maps/battery_ESS_NIMH6_panasonic_nimh_module.json");
+const LI_ION_MAP_JSON: &str =
+    include_str!("../../../assets/maps/battery_ESS_LI7_saft_liion_cell.json");
+/// Nominal voltage of the Saft Li-ion cell, V.
+pub const LI_ION_CELL_NOMINAL_VOLTAGE_V: f64 = 3.6;
+/// Rated (nominal) capacity of the Saft Li-ion cell, A·h.
+pub const LI_ION_CELL_RATED_CAPACITY_AH: f64 = 6.0;
+
+/// Cell chemistry, i.e. which base map the pack is scaled from.
+#[derive(Serialize, Deserialize, Clone, Copy, Debug, PartialEq, Eq, Default)]
+#[serde(rename_all = "kebab-case")]
+pub enum Chemistry {
+    /// Panasonic NiMH module (ADVISOR ESS_NIMH6): 7.2 V, 6.5 A·h.
+    Nimh,
+    /// Saft Li-ion cell (ADVISOR ESS_LI7): 3.6 V, 6 A·h.
+    #[default]
+    LiIon,
+}
 /// Nominal voltage of the base module (6 cells × 1.2 V), V.
 pub const MODULE_NOMINAL_VOLTAGE_V: f64 = 7.2;
 /// Rated capacity of the base module, A·h.
@@ -47,6 +73,9 @@ const DATA_TEMPERATURE_C: f64 = 25.0;
 #[derive(Serialize, Deserialize, Clone, Debug, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct BatteryDoc {
+    /// Base map (default Li-ion).
+    #[serde(default)]
+    pub chemistry: Chemistry,
     /// Nominal voltage, V.
     pub nominal_voltage_v: f64,
     /// Rated capacity, A·h.
@@ -125,6 +154,34 @@ struct ModuleCurves {
     r_charge_ohm: Vec<f64>,
 }
 
+#[derive(Deserialize)]
+struct LiIonMap {
+    soc: Vec<f64>,
+    #[serde(rename = "temperature_C")]
+    temperature_c: Vec<f64>,
+    cell: NimhModule,
+}
+
+fn li_ion_curves() -> &'static ModuleCurves {
+    static CURVES: OnceLock<ModuleCurves> = OnceLock::new();
+    CURVES.get_or_init(|| {
+        // The asset is part of the source tree and checked by tests; failing here is a build defect.
+        let map: LiIonMap =
+            serde_json::from_str(LI_ION_MAP_JSON).expect("embedded ESS_LI7 map is valid JSON");
+        let k = map
+            .temperature_c
+            .iter()
+            .position(|&t| t == DATA_TEMPERATURE_C)
+            .expect("ESS_LI7 has 25 °C data");
+        ModuleCurves {
+            soc: map.soc,
+            ocv_v: map.cell.ocv_v[k].clone(),
+            r_discharge_ohm: map.cell.r_discharge_ohm[k].clone(),
+            r_charge_ohm: map.cell.r_charge_ohm[k].clone(),
+        }
+    })
+}
+
 fn module_curves() -> &'static ModuleCurves {
     static CURVES: OnceLock<ModuleCurves> = OnceLock::new();
     CURVES.get_or_init(|| {
@@ -167,15 +224,28 @@ pub struct Battery {
 fn pack_curve(soc: &[f64], values: &[f64], factor: f64) -> UniformTable1 {
     let table = Table1::new(soc.to_vec(), values.iter().map(|v| v * factor).collect());
     let n = soc.len();
-    UniformTable1::sample(soc[0], soc[n - 1], n, |s| table.eval(s))
+    // 0.05 steps reproduce both files' breakpoints (0.1 for NiMH; 0, 0.1, 0.2, 0.4, ... Li-ion).
+    let points = ((soc[n - 1] - soc[0]) / 0.05).round() as usize + 1;
+    UniformTable1::sample(soc[0], soc[n - 1], points.max(n), |s| table.eval(s))
 }
 
 impl Battery {
     /// Builds the pack from its (validated) document.
     pub fn from_doc(doc: &BatteryDoc) -> Battery {
-        let m = module_curves();
-        let n_s = doc.nominal_voltage_v / MODULE_NOMINAL_VOLTAGE_V;
-        let n_p = doc.capacity_ah / MODULE_RATED_CAPACITY_AH;
+        let (m, v_unit, ah_unit) = match doc.chemistry {
+            Chemistry::Nimh => (
+                module_curves(),
+                MODULE_NOMINAL_VOLTAGE_V,
+                MODULE_RATED_CAPACITY_AH,
+            ),
+            Chemistry::LiIon => (
+                li_ion_curves(),
+                LI_ION_CELL_NOMINAL_VOLTAGE_V,
+                LI_ION_CELL_RATED_CAPACITY_AH,
+            ),
+        };
+        let n_s = doc.nominal_voltage_v / v_unit;
+        let n_p = doc.capacity_ah / ah_unit;
         Battery {
             ocv_v: pack_curve(&m.soc, &m.ocv_v, n_s),
             r_discharge_ohm: pack_curve(&m.soc, &m.r_discharge_ohm, n_s / n_p),
@@ -291,6 +361,7 @@ mod tests {
         ]
         .map(|(v, ah, chg, dis)| {
             Battery::from_doc(&BatteryDoc {
+                chemistry: Chemistry::Nimh,
                 nominal_voltage_v: v,
                 capacity_ah: ah,
                 max_charge_power_w: chg,
@@ -382,6 +453,7 @@ mod tests {
     #[test]
     fn documents_validate() {
         let good = BatteryDoc {
+            chemistry: Chemistry::Nimh,
             nominal_voltage_v: 300.0,
             capacity_ah: 6.5,
             max_charge_power_w: 20000.0,
@@ -389,6 +461,7 @@ mod tests {
         };
         assert!(good.validate("hybrid.battery").is_empty());
         let bad = BatteryDoc {
+            chemistry: Chemistry::Nimh,
             nominal_voltage_v: 2.0,
             capacity_ah: 1000.0,
             max_charge_power_w: 50.0,

@@ -259,6 +259,7 @@ impl Recorder {
         a.battery_kj += en.battery;
         a.machine_loss_kj += en.machine_loss;
         a.battery_loss_kj += en.battery_loss;
+        a.unmet_demand_kj += en.unmet;
         if r.engine_on {
             self.on_s += dt;
         }
