@@ -1,10 +1,12 @@
-//! One FTP-75 run of the conventional vehicle, kinematic and dynamic.
-//! Run with `RUST_BACKTRACE=0 cargo bench -p sim-core`.
+//! One FTP-75 run per architecture (the hybrids with the loss-minimizing strategy), kinematic
+//! and, for the conventional vehicle, dynamic; the vehicle build; and a charge-sustaining
+//! FTP-75 result of the one-mode EVT. Run with `RUST_BACKTRACE=0 cargo bench -p sim-core`.
 
 use criterion::{black_box, criterion_group, criterion_main, Criterion};
-use sim_core::presets::conventional;
+use sim_core::analysis::fuel_economy::charge_sustaining_single_run;
+use sim_core::presets::{conventional, preset};
 use sim_core::sim::{simulate, Method, SimOptions};
-use sim_core::Cycle;
+use sim_core::{ArchId, Cycle};
 
 fn bench(c: &mut Criterion) {
     let doc = conventional();
@@ -12,20 +14,37 @@ fn bench(c: &mut Criterion) {
     c.bench_function("conventional vehicle build", |b| {
         b.iter(|| sim_core::architectures::conventional::Conventional::from_doc(black_box(&doc)))
     });
-    for method in [Method::Kinematic, Method::Dynamic] {
-        let opts = SimOptions {
-            method,
-            ..Default::default()
-        };
-        c.bench_function(&format!("conventional ftp75 {}", method.as_str()), |b| {
+    let dynamic = SimOptions {
+        method: Method::Dynamic,
+        ..Default::default()
+    };
+    c.bench_function("ftp75 dynamic conventional", |b| {
+        b.iter(|| {
+            simulate(black_box(&doc), black_box(&ftp), &dynamic)
+                .expect("run")
+                .summary
+                .fuel_g
+        })
+    });
+    for arch in ArchId::ALL {
+        let doc = preset(arch).expect("preset");
+        c.bench_function(&format!("ftp75 kinematic {arch}"), |b| {
             b.iter(|| {
-                simulate(black_box(&doc), black_box(&ftp), &opts)
+                simulate(black_box(&doc), black_box(&ftp), &SimOptions::default())
                     .expect("run")
                     .summary
                     .fuel_g
             })
         });
     }
+    let evt = preset(ArchId::OneModeEvt).expect("preset");
+    c.bench_function("ftp75 charge-sustaining one-mode-evt", |b| {
+        b.iter(|| {
+            charge_sustaining_single_run(black_box(&evt), black_box(&ftp), Method::Kinematic)
+                .expect("run")
+                .0
+        })
+    });
 }
 
 criterion_group!(benches, bench);

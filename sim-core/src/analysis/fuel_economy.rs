@@ -218,6 +218,39 @@ pub fn cycle_economy(
     })
 }
 
+/// A charge-sustaining result from one run: start at the strategy's target SOC, then correct the
+/// fuel for the net battery energy at the run's mean engine efficiency (the energy the engine
+/// would have spent to put it back). Returns the corrected unadjusted mpg (bag-weighted on
+/// FTP-75) and the run. Cheaper than the three-run regression of [`cycle_economy`].
+pub fn charge_sustaining_single_run(
+    doc: &VehicleDoc,
+    cycle: &Cycle,
+    method: Method,
+) -> Result<(f64, RunSummary)> {
+    let soc = doc.hybrid.as_ref().map(|h| h.control.soc_target);
+    let run = simulate(
+        doc,
+        cycle,
+        &SimOptions {
+            method,
+            soc_initial: soc,
+            ..Default::default()
+        },
+    )?
+    .summary;
+    let a = &run.energy_audit;
+    let engine_work_kj = a.fuel_kj - a.engine_loss_kj;
+    let mpg = if a.battery_kj.abs() > 1e-9 && engine_work_kj > 0.0 {
+        let eta = engine_work_kj / a.fuel_kj;
+        let extra_fuel_kj = a.battery_kj / eta;
+        let scale = (a.fuel_kj + extra_fuel_kj) / a.fuel_kj;
+        run_mpg(&run, false) / scale
+    } else {
+        run_mpg(&run, false)
+    };
+    Ok((mpg, run))
+}
+
 /// Computes urban, highway and composite fuel economy.
 pub fn fuel_economy(doc: &VehicleDoc, method: Method) -> Result<FuelEconomyReport> {
     doc.validate()?;
