@@ -1,18 +1,28 @@
 //! The `hevlab` command line: reports from `sim-core` as tables or JSON, and `serve`.
 
+use crate::api::compare_table;
+use crate::error::ApiError;
+use crate::jobs::JobsConfig;
+use crate::optimize::{evaluation_pool, optimize, OptimizeReport, OptimizeRequest};
 use crate::{app, table, AppState};
 use clap::{Args, Parser, Subcommand};
+use serde::de::DeserializeOwned;
 use serde::Serialize;
+use serde_json::Value;
 use sim_core::analysis::{fuel_economy, performance};
 use sim_core::cycles::parse_csv;
+use sim_core::optimize::{Objective, Progress, SearchMethod};
 use sim_core::presets::preset;
 use sim_core::sim::{simulate, Method, SimOptions};
 use sim_core::{ArchId, Cycle, SimError, VehicleDoc};
 use std::fmt;
-use std::io::Write;
+use std::io::{IsTerminal, Write};
 use std::net::SocketAddr;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::Mutex;
+use std::time::{Duration, Instant};
 
 /// hevlab: hybrid-electric powertrain design. Simulates the vehicles of Liao et al. on standard
 /// drive cycles.
@@ -56,6 +66,16 @@ pub enum Command {
         #[arg(long, value_name = "ID")]
         arch: ArchId,
     },
+    /// Size a hybrid's traction motor for the best urban fuel economy under the paper's
+    /// performance constraints (its section 4); `--all` does the paper's Table 2.
+    Optimize(OptimizeArgs),
+    /// The paper's Table 1 computed: every architecture's fuel economy and 0-96 km/h time,
+    /// beside the paper's values.
+    Compare {
+        /// Print JSON instead of a table.
+        #[arg(long)]
+        json: bool,
+    },
     /// Serve the JSON API and the web app.
     Serve(ServeArgs),
 }
@@ -69,6 +89,82 @@ pub struct VehicleArgs {
     /// A complete vehicle document (JSON) to use instead of the preset.
     #[arg(long, value_name = "FILE")]
     pub vehicle: Option<PathBuf>,
+    /// Resize the traction machine of a hybrid: rated torque, N·m.
+    #[arg(long, value_name = "NM")]
+    pub motor_torque: Option<f64>,
+    /// Resize the traction machine of a hybrid: rated speed, rpm.
+    #[arg(long, value_name = "RPM")]
+    pub motor_speed: Option<f64>,
+}
+
+/// Options of `hevlab optimize`.
+#[derive(Debug, Args)]
+pub struct OptimizeArgs {
+    /// Hybrid architecture id: b-isg, mild-c-isg, strong-c-isg, one-mode-evt, two-mode-evt.
+    #[arg(long, value_name = "ID", required_unless_present = "all")]
+    pub arch: Option<ArchId>,
+    /// All five hybrids (the paper's Table 2); prints a JSON array with `--json`.
+    #[arg(long, conflicts_with_all = ["arch", "torque", "speed"])]
+    pub all: bool,
+    /// Rated-torque range, N·m (default 0.5-2.0 × the baseline machine's).
+    #[arg(long, value_name = "MIN:MAX", value_parser = parse_range)]
+    pub torque: Option<[f64; 2]>,
+    /// Rated-speed range, rpm (default 0.6-1.6 × the baseline machine's).
+    #[arg(long, value_name = "MIN:MAX", value_parser = parse_range)]
+    pub speed: Option<[f64; 2]>,
+    /// Grid points along torque and speed, each 2..=40 (default 20x20).
+    #[arg(long, value_name = "NxM", value_parser = parse_grid)]
+    pub grid: Option<[usize; 2]>,
+    /// What to maximize (default mean-soc: urban mpg averaged over the initial SOC cases).
+    #[arg(long, value_name = "mean-soc|charge-sustaining", value_parser = parse_serde::<Objective>)]
+    pub objective: Option<Objective>,
+    /// Search method (default grid+refine: the grid, then Nelder-Mead from its best point).
+    #[arg(long, value_name = "grid|grid+refine", value_parser = parse_serde::<SearchMethod>)]
+    pub method: Option<SearchMethod>,
+    /// Largest number of Nelder-Mead iterations, 0..=100 (default 25).
+    #[arg(long, value_name = "N")]
+    pub refine_iterations: Option<u64>,
+    /// Added vehicle mass per kW of rated power above the baseline machine's (default 0).
+    #[arg(long, value_name = "KG_PER_KW")]
+    pub mass_kg_per_kw: Option<f64>,
+    /// Evaluation threads (default: one per core).
+    #[arg(long, value_name = "N", default_value_t = 0)]
+    pub threads: usize,
+    /// Print JSON instead of a table.
+    #[arg(long)]
+    pub json: bool,
+    /// Include the whole grid surface, the Pareto front and the refinement path in the JSON.
+    #[arg(long)]
+    pub full: bool,
+}
+
+fn parse_range(s: &str) -> Result<[f64; 2], String> {
+    let parse = |t: &str| {
+        t.trim()
+            .parse::<f64>()
+            .map_err(|_| format!("`{s}` is not MIN:MAX (two numbers, e.g. 60:200)"))
+    };
+    let (lo, hi) = s
+        .split_once(':')
+        .ok_or_else(|| format!("`{s}` is not MIN:MAX (e.g. 60:200)"))?;
+    Ok([parse(lo)?, parse(hi)?])
+}
+
+fn parse_grid(s: &str) -> Result<[usize; 2], String> {
+    let parse = |t: &str| {
+        t.trim()
+            .parse::<usize>()
+            .map_err(|_| format!("`{s}` is not NxM (two whole numbers, e.g. 20x20)"))
+    };
+    let (n, m) = s
+        .split_once(['x', 'X'])
+        .ok_or_else(|| format!("`{s}` is not NxM (e.g. 20x20)"))?;
+    Ok([parse(n)?, parse(m)?])
+}
+
+/// Parses a flag value the way the JSON API spells it (`grid+refine`, `mean-soc`).
+fn parse_serde<T: DeserializeOwned>(s: &str) -> Result<T, String> {
+    serde_json::from_value(Value::String(s.into())).map_err(|e| e.to_string())
 }
 
 /// Options of `hevlab simulate`.
@@ -111,6 +207,15 @@ pub struct ServeArgs {
     /// Folder of the built web bundle (`cargo xtask run` builds it).
     #[arg(long, env = "HEVLAB_WEB_DIR", default_value = "web/dist")]
     pub web_dir: PathBuf,
+    /// Sizing jobs run at once (they share the evaluation threads).
+    #[arg(long, value_name = "N", default_value_t = 1, value_parser = clap::value_parser!(u16).range(1..=64))]
+    pub workers: u16,
+    /// Sizing jobs that may wait; when full, `POST /optimize` answers 429.
+    #[arg(long, value_name = "N", default_value_t = 16)]
+    pub queue: usize,
+    /// Threads evaluating designs (default: one per core).
+    #[arg(long, value_name = "N", default_value_t = 0)]
+    pub eval_threads: usize,
 }
 
 /// Why a command failed; printed as `error: ...` with exit status 1.
@@ -153,6 +258,15 @@ impl From<SimError> for CliError {
     }
 }
 
+impl From<ApiError> for CliError {
+    fn from(e: ApiError) -> Self {
+        match e {
+            ApiError::Sim(e) => CliError::Sim(e),
+            other => CliError::Usage(other.body().message),
+        }
+    }
+}
+
 /// Parses the command line, runs it, and maps failures to a message and exit status 1.
 pub fn main() -> ExitCode {
     match run(Cli::parse()) {
@@ -191,6 +305,8 @@ pub fn run(cli: Cli) -> Result<(), CliError> {
             emit(&preset(arch)?.to_json());
             Ok(())
         }
+        Command::Optimize(args) => run_optimize(&args),
+        Command::Compare { json } => run_compare(json),
         Command::Serve(args) => serve(args),
     }
 }
@@ -240,26 +356,336 @@ fn run_simulate(args: &SimulateArgs) -> Result<(), CliError> {
     emit_report(&result.summary, args.json, &title)
 }
 
-/// The vehicle the arguments name; `--arch` and a file's `architecture` must agree.
+/// The vehicle the arguments name, with the traction machine resized if asked; `--arch` and
+/// a file's `architecture` must agree.
 fn load_vehicle(args: &VehicleArgs) -> Result<VehicleDoc, CliError> {
-    let Some(path) = &args.vehicle else {
-        let arch = args
-            .arch
-            .ok_or_else(|| CliError::Usage("give --arch ID or --vehicle FILE".into()))?;
-        return Ok(preset(arch)?);
+    let mut doc = match &args.vehicle {
+        None => {
+            let arch = args
+                .arch
+                .ok_or_else(|| CliError::Usage("give --arch ID or --vehicle FILE".into()))?;
+            preset(arch)?
+        }
+        Some(path) => {
+            let doc = VehicleDoc::from_json(&read(path)?).map_err(|error| CliError::InFile {
+                path: path.clone(),
+                error,
+            })?;
+            match args.arch {
+                Some(arch) if arch != doc.architecture => {
+                    return Err(CliError::Usage(format!(
+                        "{} describes a `{}` vehicle but --arch is `{arch}`",
+                        path.display(),
+                        doc.architecture
+                    )))
+                }
+                _ => doc,
+            }
+        }
     };
-    let doc = VehicleDoc::from_json(&read(path)?).map_err(|error| CliError::InFile {
-        path: path.clone(),
-        error,
-    })?;
-    match args.arch {
-        Some(arch) if arch != doc.architecture => Err(CliError::Usage(format!(
-            "{} describes a `{}` vehicle but --arch is `{arch}`",
-            path.display(),
-            doc.architecture
-        ))),
-        _ => Ok(doc),
+    if args.motor_torque.is_some() || args.motor_speed.is_some() {
+        let architecture = doc.architecture;
+        let machine = &mut doc
+            .hybrid
+            .as_mut()
+            .ok_or_else(|| {
+                CliError::Usage(format!(
+                    "--motor-torque and --motor-speed resize a hybrid's traction machine; \
+                     the `{architecture}` vehicle has none"
+                ))
+            })?
+            .traction_machine;
+        if let Some(nm) = args.motor_torque {
+            machine.rated_torque_nm = nm;
+        }
+        if let Some(rpm) = args.motor_speed {
+            machine.rated_speed_rpm = rpm;
+        }
+        doc.validate()?;
     }
+    Ok(doc)
+}
+
+/// Shows sizing progress on stderr: a one-line bar redrawn in place on a terminal; elsewhere
+/// (CI logs, pipes) one line per finished architecture.
+struct ProgressLine {
+    tty: bool,
+    started: Instant,
+    last_draw: Instant,
+    /// Per run: architecture, done, total, finished.
+    runs: Vec<(ArchId, usize, usize, bool)>,
+}
+
+impl ProgressLine {
+    fn new(archs: &[ArchId]) -> ProgressLine {
+        let now = Instant::now();
+        ProgressLine {
+            tty: std::io::stderr().is_terminal(),
+            started: now,
+            last_draw: now - Duration::from_secs(1),
+            runs: archs.iter().map(|a| (*a, 0, 0, false)).collect(),
+        }
+    }
+
+    fn update(&mut self, run: usize, p: Progress) {
+        self.runs[run].1 = p.done;
+        self.runs[run].2 = p.total;
+        if self.tty && self.last_draw.elapsed() >= Duration::from_millis(100) {
+            self.last_draw = Instant::now();
+            self.draw();
+        }
+    }
+
+    fn draw(&self) {
+        let (done, total) = self
+            .runs
+            .iter()
+            .fold((0, 0), |(d, t), r| (d + r.1, t + r.2.max(r.1)));
+        let fraction = if total == 0 {
+            0.0
+        } else {
+            done as f64 / total as f64
+        };
+        let width = 30;
+        let filled = ((fraction * width as f64) as usize).min(width);
+        let finished = self.runs.iter().filter(|r| r.3).count();
+        let mut err = std::io::stderr().lock();
+        let _ = write!(
+            err,
+            "\r[{}{}] {done}/{total} designs, {finished}/{} architectures, {:.1} s ",
+            "#".repeat(filled),
+            ".".repeat(width - filled),
+            self.runs.len(),
+            self.started.elapsed().as_secs_f64()
+        );
+        let _ = err.flush();
+    }
+
+    fn finished(&mut self, run: usize, report: &OptimizeReport) {
+        self.runs[run].3 = true;
+        if self.tty {
+            self.draw();
+        } else {
+            eprintln!(
+                "optimize {}: {} simulations in {:.1} s",
+                report.arch, report.simulations, report.elapsed_s
+            );
+        }
+    }
+
+    fn close(&self) {
+        if self.tty {
+            self.draw();
+            eprintln!();
+        }
+    }
+}
+
+fn run_optimize(args: &OptimizeArgs) -> Result<(), CliError> {
+    let archs: Vec<ArchId> = if args.all {
+        ArchId::ALL
+            .into_iter()
+            .filter(|a| *a != ArchId::Conventional)
+            .collect()
+    } else {
+        args.arch.into_iter().collect()
+    };
+    let requests: Vec<OptimizeRequest> = archs
+        .iter()
+        .map(|arch| OptimizeRequest {
+            torque_nm: args.torque,
+            speed_rpm: args.speed,
+            grid: args.grid,
+            objective: args.objective,
+            method: args.method,
+            refine_iterations: args.refine_iterations,
+            mass_kg_per_kw: args.mass_kg_per_kw,
+            ..OptimizeRequest::for_arch(*arch)
+        })
+        .collect();
+    // Every problem is checked before any runs, so a bad flag fails at once.
+    for request in &requests {
+        request.problem()?;
+    }
+    let pool = evaluation_pool(args.threads).map_err(CliError::Usage)?;
+    let started = Instant::now();
+    let progress = Mutex::new(ProgressLine::new(&archs));
+    let lock = || progress.lock().unwrap_or_else(|p| p.into_inner());
+    // Two runs at a time: while one refines (one design after another), the other's grid
+    // keeps the remaining cores busy.
+    let next = AtomicUsize::new(0);
+    let results: Vec<Mutex<Option<Result<OptimizeReport, ApiError>>>> =
+        requests.iter().map(|_| Mutex::new(None)).collect();
+    std::thread::scope(|scope| {
+        for _ in 0..requests.len().min(2) {
+            scope.spawn(|| loop {
+                let i = next.fetch_add(1, Ordering::Relaxed);
+                let Some(request) = requests.get(i) else {
+                    break;
+                };
+                let outcome = optimize(
+                    request,
+                    &pool,
+                    &mut |p| {
+                        lock().update(i, p);
+                        true
+                    },
+                    args.full,
+                );
+                if let Ok(report) = &outcome {
+                    lock().finished(i, report);
+                }
+                *results[i].lock().unwrap_or_else(|p| p.into_inner()) = Some(outcome);
+            });
+        }
+    });
+    lock().close();
+    let mut reports = Vec::with_capacity(results.len());
+    for slot in results {
+        let outcome = slot.into_inner().unwrap_or_else(|p| p.into_inner());
+        match outcome {
+            Some(Ok(report)) => reports.push(report),
+            Some(Err(e)) => return Err(e.into()),
+            None => return Err(CliError::Usage("a sizing run did not finish".into())),
+        }
+    }
+    let elapsed = started.elapsed().as_secs_f64();
+    if args.json {
+        let text = if args.all {
+            serde_json::to_string_pretty(&reports)
+        } else {
+            serde_json::to_string_pretty(&reports[0])
+        };
+        emit(&text.unwrap_or_default());
+    } else if args.all {
+        emit(&optimize_table(&reports, elapsed));
+    } else {
+        let r = &reports[0];
+        let title = format!(
+            "Traction-motor sizing of the {} ({} designs simulated in {:.1} s)",
+            r.arch.name(),
+            r.simulations,
+            r.elapsed_s
+        );
+        emit(format!("{title}\n\n{}", table::render(&short_report(r))).trim_end());
+    }
+    Ok(())
+}
+
+/// The figures of a report worth reading in a terminal.
+fn short_report(r: &OptimizeReport) -> Value {
+    let design = |d: &crate::optimize::DesignReport| {
+        serde_json::json!({
+            "rated_torque_nm": d.evaluation.rated_torque_nm,
+            "rated_speed_rpm": d.evaluation.rated_speed_rpm,
+            "rated_power_kw": d.evaluation.rated_power_kw,
+            "urban_mpg": d.evaluation.urban_mpg,
+            "urban_gain_pct": d.urban_gain_pct,
+            "feasible": d.evaluation.feasible,
+            "t_0_96_kph_s": d.evaluation.performance.t_0_96_kph_s,
+            "t_80_129_kph_s": d.evaluation.performance.t_80_129_kph_s,
+            "top_speed_kph": d.evaluation.performance.top_speed_kph,
+            "peak_accel_mps2": d.evaluation.performance.peak_accel_mps2,
+        })
+    };
+    serde_json::json!({
+        "optimum": design(&r.optimum),
+        "baseline": design(&r.baseline),
+        "paper": r.paper,
+        "binding_constraints": if r.binding_constraints.is_empty() {
+            "none".to_string()
+        } else {
+            r.binding_constraints.join(", ")
+        },
+        "simulations": r.simulations,
+        "elapsed_s": r.elapsed_s,
+    })
+}
+
+fn optimize_table(reports: &[OptimizeReport], elapsed_s: f64) -> String {
+    let f = |x: f64, decimals: usize| format!("{x:.decimals$}");
+    let rows: Vec<Vec<String>> = reports
+        .iter()
+        .map(|r| {
+            let o = &r.optimum.evaluation;
+            let paper = r.paper;
+            vec![
+                r.arch.as_str().to_string(),
+                f(o.rated_power_kw, 1),
+                f(o.rated_speed_rpm, 0),
+                f(o.rated_torque_nm, 1),
+                f(o.urban_mpg, 2),
+                f(r.optimum.urban_gain_pct, 1),
+                if o.feasible { "yes" } else { "no" }.into(),
+                f(r.baseline.evaluation.urban_mpg, 2),
+                paper.map_or("-".into(), |p| {
+                    format!(
+                        "{} kW {} rpm {} N·m {} mpg",
+                        p.rated_power_kw, p.rated_speed_rpm, p.rated_torque_nm, p.urban_mpg
+                    )
+                }),
+                r.binding_constraints.join(", "),
+                r.simulations.to_string(),
+            ]
+        })
+        .collect();
+    let headers = [
+        "arch",
+        "kW",
+        "rpm",
+        "N·m",
+        "urban mpg",
+        "gain %",
+        "feasible",
+        "baseline mpg",
+        "paper (Table 2)",
+        "binding",
+        "sims",
+    ];
+    format!(
+        "Traction-motor sizing, five hybrids (the paper's Table 2), {elapsed_s:.1} s\n\n{}",
+        table::columns(&headers, &rows).trim_end()
+    )
+}
+
+fn run_compare(json: bool) -> Result<(), CliError> {
+    let rows = compare_table()?;
+    if json {
+        emit(&serde_json::to_string_pretty(rows).unwrap_or_default());
+        return Ok(());
+    }
+    let pair = |ours: f64, paper: f64, decimals: usize| format!("{ours:.decimals$} ({paper:.1})");
+    let table_rows: Vec<Vec<String>> = rows
+        .iter()
+        .map(|r| {
+            vec![
+                r.arch.clone(),
+                pair(r.urban_mpg, r.paper.urban_mpg, 2),
+                format!("{:+.1}", r.urban_gain_pct),
+                pair(r.highway_mpg, r.paper.highway_mpg, 2),
+                pair(r.composite_mpg, r.paper.composite_mpg, 2),
+                format!("{:+.1}", r.composite_gain_pct),
+                pair(r.t_0_96_kph_s, r.paper.t_0_96_kph_s, 2),
+            ]
+        })
+        .collect();
+    let headers = [
+        "arch",
+        "urban mpg (paper)",
+        "gain %",
+        "highway mpg (paper)",
+        "composite mpg (paper)",
+        "gain %",
+        "0-96 km/h s (paper)",
+    ];
+    emit(
+        format!(
+            "The paper's Table 1, computed (kinematic method, EPA-adjusted US mpg)\n\n{}",
+            table::columns(&headers, &table_rows)
+        )
+        .trim_end(),
+    );
+    Ok(())
 }
 
 fn read(path: &Path) -> Result<String, CliError> {
@@ -288,10 +714,6 @@ fn emit(text: &str) {
 }
 
 fn serve(args: ServeArgs) -> Result<(), CliError> {
-    std::fs::create_dir_all(&args.data_dir).map_err(|error| CliError::Io {
-        action: format!("cannot create data dir {}", args.data_dir.display()),
-        error,
-    })?;
     if !args.web_dir.join("index.html").is_file() {
         eprintln!(
             "warning: no web bundle in {} (run `cargo xtask run`); serving the API and a help page",
@@ -313,11 +735,17 @@ fn serve(args: ServeArgs) -> Result<(), CliError> {
             action: "no local address".into(),
             error,
         })?;
+        let state = AppState::new(
+            args.web_dir,
+            args.data_dir,
+            JobsConfig {
+                workers: usize::from(args.workers),
+                queue: args.queue,
+                eval_threads: args.eval_threads,
+            },
+        )
+        .map_err(CliError::Usage)?;
         emit(&format!("hevlab listening on http://{local}/"));
-        let state = AppState {
-            web_dir: args.web_dir,
-            data_dir: args.data_dir,
-        };
         axum::serve(listener, app(state))
             .with_graceful_shutdown(async {
                 // If the signal handler cannot be installed, run until killed.

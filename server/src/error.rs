@@ -5,7 +5,7 @@
 //! input. Internal failures are logged and answered with a generic 500.
 
 use axum::extract::rejection::JsonRejection;
-use axum::http::StatusCode;
+use axum::http::{header, HeaderValue, StatusCode};
 use axum::response::{IntoResponse, Response};
 use axum::Json;
 use serde::Serialize;
@@ -16,12 +16,37 @@ use sim_core::SimError;
 pub enum ApiError {
     /// An error from `sim-core`: invalid field, unparsable document, unknown id, unsupported.
     Sim(SimError),
-    /// A vehicle override names a key the vehicle document does not have.
+    /// A request body or a vehicle override names a key that does not exist.
     UnknownField {
+        /// What holds the key: `vehicle` (an override of the vehicle document) or `request`.
+        scope: &'static str,
         /// Dotted path of the key, e.g. `engine.peak_power_kw`.
         field: String,
         /// The keys that exist at that level.
         known: Vec<String>,
+    },
+    /// A request body field has the wrong type or shape.
+    InvalidBody {
+        /// Dotted path of the field (empty for the whole body).
+        field: String,
+        /// What was wrong, from the JSON decoder.
+        message: String,
+    },
+    /// No job (or other stored thing) with this id.
+    NotFound {
+        /// What was looked up, e.g. `job`.
+        what: &'static str,
+        /// The id given.
+        id: String,
+    },
+    /// The request conflicts with the resource's state (e.g. cancelling a finished job).
+    Conflict(String),
+    /// The job queue is full; the client should retry later.
+    QueueFull {
+        /// Jobs the queue holds.
+        capacity: usize,
+        /// Suggested wait, s (the `Retry-After` header).
+        retry_after_s: u64,
     },
     /// The request body is not JSON, or not the expected shape; status from the rejection.
     Body {
@@ -37,11 +62,12 @@ pub enum ApiError {
 }
 
 /// The `error` object of an error response.
-#[derive(Debug, Serialize, PartialEq)]
+#[derive(Debug, Serialize, PartialEq, utoipa::ToSchema)]
 pub struct ErrorBody {
     /// Machine-readable kind: `invalid_field`, `parse`, `unknown_id`, `unsupported`,
     /// `unknown_field`, `malformed_json`, `invalid_body`, `payload_too_large`,
-    /// `unsupported_media_type`, `not_found` (no such API path), `internal`.
+    /// `unsupported_media_type`, `not_found` (no such API path), `conflict`, `queue_full`,
+    /// `internal`.
     pub kind: String,
     /// Dotted path of the offending field, when there is one.
     #[serde(skip_serializing_if = "Option::is_none")]
@@ -70,8 +96,13 @@ impl ApiError {
     pub fn status(&self) -> StatusCode {
         match self {
             ApiError::Sim(SimError::UnknownId { .. }) => StatusCode::NOT_FOUND,
-            ApiError::Sim(_) | ApiError::UnknownField { .. } => StatusCode::UNPROCESSABLE_ENTITY,
+            ApiError::Sim(_) | ApiError::UnknownField { .. } | ApiError::InvalidBody { .. } => {
+                StatusCode::UNPROCESSABLE_ENTITY
+            }
             ApiError::Body { status, .. } => *status,
+            ApiError::NotFound { .. } => StatusCode::NOT_FOUND,
+            ApiError::Conflict(_) => StatusCode::CONFLICT,
+            ApiError::QueueFull { .. } => StatusCode::TOO_MANY_REQUESTS,
             ApiError::Internal => StatusCode::INTERNAL_SERVER_ERROR,
         }
     }
@@ -107,18 +138,49 @@ impl ApiError {
                 }
                 body
             }
-            ApiError::UnknownField { field, known } => ErrorBody {
+            ApiError::UnknownField {
+                scope,
+                field,
+                known,
+            } => ErrorBody {
                 field: Some(field.clone()),
                 known: Some(known.clone()),
                 ..plain(
                     "unknown_field",
                     format!(
-                        "unknown vehicle field `{field}` (known: {})",
+                        "unknown {scope} field `{field}` (known: {})",
                         known.join(", ")
                     ),
                 )
             },
+            ApiError::InvalidBody { field, message } => ErrorBody {
+                field: (!field.is_empty()).then(|| field.clone()),
+                ..plain("invalid_body", message.clone())
+            },
+            ApiError::Body {
+                status: StatusCode::PAYLOAD_TOO_LARGE,
+                kind,
+                message,
+            } => ErrorBody {
+                allowed: Some(format!("at most {} bytes", crate::BODY_LIMIT_BYTES)),
+                ..plain(kind, message.clone())
+            },
             ApiError::Body { kind, message, .. } => plain(kind, message.clone()),
+            ApiError::NotFound { what, id } => ErrorBody {
+                value: Some(id.clone()),
+                ..plain("unknown_id", format!("no {what} with id `{id}`"))
+            },
+            ApiError::Conflict(message) => plain("conflict", message.clone()),
+            ApiError::QueueFull {
+                capacity,
+                retry_after_s,
+            } => ErrorBody {
+                allowed: Some(format!("at most {capacity} queued jobs")),
+                ..plain(
+                    "queue_full",
+                    format!("the job queue is full ({capacity} jobs waiting); retry in {retry_after_s} s"),
+                )
+            },
             ApiError::Internal => plain("internal", "internal server error".into()),
         }
     }
@@ -156,14 +218,23 @@ impl From<JsonRejection> for ApiError {
     }
 }
 
-#[derive(Serialize)]
-struct Envelope {
-    error: ErrorBody,
+/// An error response body: `{"error": {...}}`.
+#[derive(Debug, Serialize, utoipa::ToSchema)]
+pub struct ErrorEnvelope {
+    /// What went wrong.
+    pub error: ErrorBody,
 }
 
 impl IntoResponse for ApiError {
     fn into_response(self) -> Response {
-        (self.status(), Json(Envelope { error: self.body() })).into_response()
+        let mut response =
+            (self.status(), Json(ErrorEnvelope { error: self.body() })).into_response();
+        if let ApiError::QueueFull { retry_after_s, .. } = self {
+            response
+                .headers_mut()
+                .insert(header::RETRY_AFTER, HeaderValue::from(retry_after_s));
+        }
+        response
     }
 }
 

@@ -36,6 +36,7 @@ fn merge(
         match (into.get_mut(key), value) {
             (None, _) => {
                 return Err(ApiError::UnknownField {
+                    scope: "vehicle",
                     field: path,
                     known: into.keys().cloned().collect(),
                 })
@@ -74,7 +75,7 @@ mod tests {
 
     #[test]
     fn unknown_key_names_its_path() {
-        let Err(ApiError::UnknownField { field, known }) =
+        let Err(ApiError::UnknownField { field, known, .. }) =
             apply(&base(), &json!({"engine": {"power_kw": 1}}))
         else {
             panic!("expected an unknown-field error");

@@ -18,6 +18,40 @@ pub fn render(report: &Value) -> String {
     out
 }
 
+/// Formats rows under headers in aligned columns: the first left-aligned, the rest
+/// right-aligned (numbers), two spaces apart.
+pub fn columns(headers: &[&str], rows: &[Vec<String>]) -> String {
+    let width = |i: usize| {
+        rows.iter()
+            .filter_map(|r| r.get(i))
+            .map(|c| c.chars().count())
+            .chain(std::iter::once(headers[i].chars().count()))
+            .max()
+            .unwrap_or(0)
+    };
+    let widths: Vec<usize> = (0..headers.len()).map(width).collect();
+    let line = |cells: Vec<&str>| {
+        let mut out = String::new();
+        for (i, cell) in cells.iter().enumerate() {
+            let pad = widths[i].saturating_sub(cell.chars().count());
+            if i == 0 {
+                out.push_str(cell);
+                out.push_str(&" ".repeat(pad));
+            } else {
+                out.push_str("  ");
+                out.push_str(&" ".repeat(pad));
+                out.push_str(cell);
+            }
+        }
+        out.trim_end().to_string() + "\n"
+    };
+    let mut out = line(headers.to_vec());
+    for row in rows {
+        out.push_str(&line(row.iter().map(String::as_str).collect()));
+    }
+    out
+}
+
 fn flatten(value: &Value, key: &str, rows: &mut Vec<(String, String)>) {
     match value {
         Value::Object(map) => {
@@ -140,6 +174,26 @@ mod tests {
                 "urban.mpg          22.2 mpg",
                 "urban.l_per_100km  10.59 L/100 km",
                 "fuel_g             1235 g"
+            ]
+        );
+    }
+
+    #[test]
+    fn columns_align_under_their_headers() {
+        let text = columns(
+            &["arch", "mpg"],
+            &[
+                vec!["b-isg".into(), "25.5".into()],
+                vec!["two-mode-evt".into(), "37.2".into()],
+            ],
+        );
+        let lines: Vec<&str> = text.lines().collect();
+        assert_eq!(
+            lines,
+            [
+                "arch           mpg",
+                "b-isg         25.5",
+                "two-mode-evt  37.2"
             ]
         );
     }

@@ -1,0 +1,221 @@
+//! The sizing-job API: `POST /optimize`, `GET /optimize`, `GET /optimize/{id}`,
+//! `GET /optimize/{id}/events` (server-sent events) and `DELETE /optimize/{id}`.
+
+use crate::error::{ApiError, ErrorEnvelope};
+use crate::extract::ApiJson;
+use crate::jobs::{CancelOutcome, JobCreated, JobSummary, JobView, Jobs, Snapshot};
+use crate::optimize::OptimizeRequest;
+use crate::store::Status;
+use crate::AppState;
+use axum::extract::rejection::QueryRejection;
+use axum::extract::{Path, Query, State};
+use axum::http::{header, StatusCode};
+use axum::response::sse::{Event, KeepAlive, Sse};
+use axum::response::{IntoResponse, Response};
+use axum::Json;
+use futures_util::stream::{self, BoxStream, StreamExt};
+use serde::{Deserialize, Serialize};
+use std::convert::Infallible;
+use std::sync::Arc;
+use tokio::sync::watch;
+use utoipa::{IntoParams, ToSchema};
+
+/// Runs a blocking job-store call off the async workers.
+async fn blocking<T: Send + 'static>(
+    jobs: &Arc<Jobs>,
+    f: impl FnOnce(&Jobs) -> Result<T, ApiError> + Send + 'static,
+) -> Result<T, ApiError> {
+    let jobs = Arc::clone(jobs);
+    tokio::task::spawn_blocking(move || f(&jobs))
+        .await
+        .map_err(ApiError::internal)?
+}
+
+fn not_found(id: &str) -> ApiError {
+    ApiError::NotFound {
+        what: "job",
+        id: id.into(),
+    }
+}
+
+/// `POST /optimize`: validates and queues a sizing job.
+#[utoipa::path(
+    post,
+    path = "/optimize",
+    tag = "optimize",
+    request_body = OptimizeRequest,
+    responses(
+        (status = 202, description = "Queued; `Location` is the job's URL", body = JobCreated,
+         headers(("Location" = String, description = "/optimize/{id}"))),
+        (status = 404, description = "Unknown architecture", body = ErrorEnvelope),
+        (status = 413, description = "Body over the limit", body = ErrorEnvelope),
+        (status = 422, description = "Unknown field, bad grid, invalid physics", body = ErrorEnvelope),
+        (status = 429, description = "Queue full; see `Retry-After`", body = ErrorEnvelope,
+         headers(("Retry-After" = u64, description = "seconds"))),
+    )
+)]
+pub async fn submit(
+    State(state): State<AppState>,
+    ApiJson(request): ApiJson<OptimizeRequest>,
+) -> Result<Response, ApiError> {
+    let created = blocking(&state.jobs, move |jobs| jobs.submit(&request)).await?;
+    let location = format!("/optimize/{}", created.id);
+    Ok((
+        StatusCode::ACCEPTED,
+        [(header::LOCATION, location)],
+        Json(created),
+    )
+        .into_response())
+}
+
+/// Query of `GET /optimize`.
+#[derive(Debug, Deserialize, IntoParams)]
+#[serde(deny_unknown_fields)]
+pub struct ListQuery {
+    /// Most jobs to list, newest first (default 100, at most 1000).
+    pub limit: Option<usize>,
+}
+
+/// `GET /optimize`: the jobs, newest first.
+#[utoipa::path(
+    get,
+    path = "/optimize",
+    tag = "optimize",
+    params(ListQuery),
+    responses((status = 200, body = Vec<JobSummary>), (status = 422, body = ErrorEnvelope))
+)]
+pub async fn list(
+    State(state): State<AppState>,
+    query: Result<Query<ListQuery>, QueryRejection>,
+) -> Result<Json<Vec<JobSummary>>, ApiError> {
+    let Query(query) = query.map_err(|e| ApiError::InvalidBody {
+        field: "limit".into(),
+        message: e.body_text(),
+    })?;
+    let limit = query.limit.unwrap_or(100);
+    if !(1..=1000).contains(&limit) {
+        return Err(sim_core::SimError::invalid("limit", limit, "1..=1000").into());
+    }
+    Ok(Json(
+        blocking(&state.jobs, move |jobs| jobs.list(limit)).await?,
+    ))
+}
+
+/// `GET /optimize/{id}`: status, progress and, when done, the result with the whole surface.
+#[utoipa::path(
+    get,
+    path = "/optimize/{id}",
+    tag = "optimize",
+    params(("id" = String, Path, description = "Job id")),
+    responses((status = 200, body = JobView), (status = 404, body = ErrorEnvelope))
+)]
+pub async fn get_job(
+    State(state): State<AppState>,
+    Path(id): Path<String>,
+) -> Result<Json<JobView>, ApiError> {
+    let key = id.clone();
+    blocking(&state.jobs, move |jobs| jobs.get(&key))
+        .await?
+        .map(Json)
+        .ok_or_else(|| not_found(&id))
+}
+
+/// Answer of `DELETE /optimize/{id}`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+pub struct CancelAnswer {
+    /// Job id.
+    pub id: String,
+    /// `cancelled` for a job that was waiting; `running` for one asked to stop (it becomes
+    /// `cancelled` within one design evaluation).
+    pub status: Status,
+}
+
+/// `DELETE /optimize/{id}`: cancels a queued or running job.
+#[utoipa::path(
+    delete,
+    path = "/optimize/{id}",
+    tag = "optimize",
+    params(("id" = String, Path, description = "Job id")),
+    responses(
+        (status = 200, description = "Was queued, now cancelled", body = CancelAnswer),
+        (status = 202, description = "Running; it stops shortly", body = CancelAnswer),
+        (status = 404, body = ErrorEnvelope),
+        (status = 409, description = "Already finished", body = ErrorEnvelope),
+    )
+)]
+pub async fn cancel(
+    State(state): State<AppState>,
+    Path(id): Path<String>,
+) -> Result<Response, ApiError> {
+    let key = id.clone();
+    let outcome = blocking(&state.jobs, move |jobs| jobs.cancel(&key)).await?;
+    let (code, status) = match outcome {
+        CancelOutcome::Cancelled => (StatusCode::OK, Status::Cancelled),
+        CancelOutcome::Requested => (StatusCode::ACCEPTED, Status::Running),
+    };
+    Ok((code, Json(CancelAnswer { id, status })).into_response())
+}
+
+fn event(snapshot: &Snapshot) -> Event {
+    let name = if snapshot.status.is_final() {
+        "status"
+    } else {
+        "progress"
+    };
+    // A snapshot is plain data: serializing it cannot fail.
+    Event::default()
+        .event(name)
+        .json_data(snapshot)
+        .unwrap_or_else(|_| Event::default().event(name))
+}
+
+/// Events of a live job: its state now, then every change (coalesced when they come faster
+/// than the client reads), ending after the final `status` event.
+fn live_events(rx: watch::Receiver<Snapshot>) -> BoxStream<'static, Result<Event, Infallible>> {
+    stream::unfold(Some((rx, true)), |state| async move {
+        let (mut rx, first) = state?;
+        if !first && rx.changed().await.is_err() {
+            // The job left memory; its last state is still in the channel. Send it if it is
+            // final and has not been sent (the previous event would have ended the stream).
+            let last = rx.borrow().clone();
+            return last.status.is_final().then(|| (Ok(event(&last)), None));
+        }
+        let now = rx.borrow_and_update().clone();
+        let next = (!now.status.is_final()).then_some((rx, false));
+        Some((Ok(event(&now)), next))
+    })
+    .boxed()
+}
+
+/// `GET /optimize/{id}/events`: server-sent events, `progress` (`{"status", "progress":
+/// {"done", "total"}}`) while the job waits or runs and one final `status` event (`done`,
+/// `failed` with `error`, or `cancelled`), after which the stream ends.
+#[utoipa::path(
+    get,
+    path = "/optimize/{id}/events",
+    tag = "optimize",
+    params(("id" = String, Path, description = "Job id")),
+    responses(
+        (status = 200, description = "`text/event-stream` of `progress` and `status` events; data is a Snapshot",
+         content_type = "text/event-stream", body = Snapshot),
+        (status = 404, body = ErrorEnvelope),
+    )
+)]
+pub async fn events(
+    State(state): State<AppState>,
+    Path(id): Path<String>,
+) -> Result<Response, ApiError> {
+    let stream = match state.jobs.subscribe(&id) {
+        Some(rx) => live_events(rx),
+        None => {
+            let key = id.clone();
+            let snapshot = blocking(&state.jobs, move |jobs| jobs.snapshot(&key))
+                .await?
+                .ok_or_else(|| not_found(&id))?;
+            stream::iter([Ok(event(&snapshot))]).boxed()
+        }
+    };
+    Ok(Sse::new(stream)
+        .keep_alive(KeepAlive::default())
+        .into_response())
+}

@@ -1,0 +1,611 @@
+//! Motor sizing on this machine's cores: the request a client (HTTP or command line) sends, the
+//! [`SizingProblem`] built from it, the rayon-parallel batch evaluator `sim-core` calls, and the
+//! report both the CLI and the job API print.
+
+use crate::error::ApiError;
+use crate::overrides;
+use rayon::prelude::*;
+use serde::{Deserialize, Deserializer, Serialize};
+use serde_json::Value;
+use sim_core::analysis::fuel_economy;
+use sim_core::optimize::{
+    cancelled, evaluate, run, Bound, DesignPoint, Evaluation, Objective, Progress, SearchMethod,
+    SizingProblem, SizingResult,
+};
+use sim_core::presets::{conventional, preset};
+use sim_core::sim::Method;
+use sim_core::{ArchId, SimError};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::{mpsc, OnceLock};
+use std::time::Instant;
+use utoipa::ToSchema;
+
+/// Largest grid the server and the command line accept, points per axis. `sim-core` takes up
+/// to [`sim_core::optimize::MAX_GRID`]; 40 × 40 = 1600 designs is about a minute of both cores,
+/// which is as long as one job should hold the pool.
+pub const SERVER_MAX_GRID: usize = 40;
+
+/// Largest Nelder-Mead budget accepted, iterations.
+pub const SERVER_MAX_REFINE_ITERATIONS: u64 = 100;
+
+/// A sizing job: everything but `arch` has a default (the architecture's baseline problem,
+/// [`SizingProblem::around_baseline`]).
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize, ToSchema)]
+#[serde(deny_unknown_fields)]
+pub struct OptimizeRequest {
+    /// Hybrid architecture id: b-isg, mild-c-isg, strong-c-isg, one-mode-evt, two-mode-evt.
+    #[schema(example = "strong-c-isg")]
+    pub arch: String,
+    /// Rated-torque range `[min, max]`, N·m (default 0.5-2.0 × the baseline machine's).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[schema(value_type = Option<Vec<f64>>, min_items = 2, max_items = 2, example = json!([60, 200]))]
+    pub torque_nm: Option<[f64; 2]>,
+    /// Rated-speed range `[min, max]`, rpm (default 0.6-1.6 × the baseline machine's).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[schema(value_type = Option<Vec<f64>>, min_items = 2, max_items = 2, example = json!([8000, 22000]))]
+    pub speed_rpm: Option<[f64; 2]>,
+    /// Grid points along torque and speed, each 2..=40 (default `[20, 20]`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[schema(value_type = Option<Vec<u32>>, min_items = 2, max_items = 2, example = json!([20, 20]))]
+    pub grid: Option<[usize; 2]>,
+    /// What to maximize (default `mean-soc`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[schema(value_type = Option<ObjectiveSchema>)]
+    pub objective: Option<Objective>,
+    /// Search method (default `grid+refine`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[schema(value_type = Option<SearchMethodSchema>)]
+    pub method: Option<SearchMethod>,
+    /// Simulation method of the fuel-economy runs (default `kinematic`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[schema(value_type = Option<SimMethodSchema>)]
+    pub sim_method: Option<Method>,
+    /// Largest number of Nelder-Mead iterations, 0..=100 (default 25).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub refine_iterations: Option<u64>,
+    /// Added vehicle mass per kW of rated power above the baseline machine's, kg/kW, 0..=20
+    /// (default 0, as in the paper).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub mass_kg_per_kw: Option<f64>,
+    /// Changes to the paper's constraints (eqs. 11-13), merged by name; `null` removes one.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub constraints: Option<ConstraintChanges>,
+    /// Overrides merged into the preset vehicle document by field name, as in `/api/simulate`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[schema(value_type = Option<Object>, example = json!({"mass_kg": 1738}))]
+    pub vehicle: Option<Value>,
+}
+
+/// Constraint changes: an absent key keeps the paper's bound, a bound replaces it, `null`
+/// removes it.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize, ToSchema)]
+#[serde(deny_unknown_fields)]
+pub struct ConstraintChanges {
+    /// 0-96 km/h time, s (paper: `{"max": 9.9}`).
+    #[serde(
+        default,
+        deserialize_with = "present",
+        skip_serializing_if = "Option::is_none"
+    )]
+    #[schema(value_type = Option<BoundSchema>)]
+    pub t_0_96_kph_s: Option<Option<Bound>>,
+    /// 80.5-128.7 km/h time, s (paper: `{"max": 10.4}`).
+    #[serde(
+        default,
+        deserialize_with = "present",
+        skip_serializing_if = "Option::is_none"
+    )]
+    #[schema(value_type = Option<BoundSchema>)]
+    pub t_80_129_kph_s: Option<Option<Bound>>,
+    /// Top speed, km/h (paper: `{"min": 178}`).
+    #[serde(
+        default,
+        deserialize_with = "present",
+        skip_serializing_if = "Option::is_none"
+    )]
+    #[schema(value_type = Option<BoundSchema>)]
+    pub top_speed_kph: Option<Option<Bound>>,
+    /// Peak acceleration, m/s² (paper: `{"min": 3.5}`).
+    #[serde(
+        default,
+        deserialize_with = "present",
+        skip_serializing_if = "Option::is_none"
+    )]
+    #[schema(value_type = Option<BoundSchema>)]
+    pub peak_accel_mps2: Option<Option<Bound>>,
+}
+
+/// A key that is present, even as `null`, is `Some(..)`; an absent one stays `None` (default).
+fn present<'de, D: Deserializer<'de>>(d: D) -> Result<Option<Option<Bound>>, D::Error> {
+    Option::<Bound>::deserialize(d).map(Some)
+}
+
+/// Schema of a constraint bound (`sim_core::optimize::Bound`).
+#[derive(ToSchema)]
+#[allow(dead_code)]
+pub struct BoundSchema {
+    /// Lowest allowed value.
+    min: Option<f64>,
+    /// Highest allowed value.
+    max: Option<f64>,
+}
+
+/// Schema of `sim_core::optimize::Objective`.
+#[derive(ToSchema)]
+#[schema(rename_all = "kebab-case")]
+#[allow(dead_code)]
+pub enum ObjectiveSchema {
+    /// Urban mpg, mean over the initial SOC cases 0.52 / 0.60 / 0.69 (the paper's).
+    MeanSoc,
+    /// Urban mpg, charge-sustaining corrected (SAE J1711).
+    ChargeSustaining,
+}
+
+/// Schema of `sim_core::optimize::SearchMethod`.
+#[derive(ToSchema)]
+#[allow(dead_code)]
+pub enum SearchMethodSchema {
+    /// Full-factorial grid only.
+    #[schema(rename = "grid")]
+    Grid,
+    /// Grid, then Nelder-Mead from the best feasible grid point.
+    #[schema(rename = "grid+refine")]
+    GridRefine,
+}
+
+/// Schema of `sim_core::sim::Method`.
+#[derive(ToSchema)]
+#[schema(rename_all = "lowercase")]
+#[allow(dead_code)]
+pub enum SimMethodSchema {
+    /// Backward from the speed trace (fast).
+    Kinematic,
+    /// Forward with a driver model.
+    Dynamic,
+}
+
+impl OptimizeRequest {
+    /// The request for an architecture with every default.
+    pub fn for_arch(arch: ArchId) -> OptimizeRequest {
+        OptimizeRequest {
+            arch: arch.as_str().into(),
+            ..OptimizeRequest::default()
+        }
+    }
+
+    /// The sizing problem: the preset with the vehicle overrides, its baseline problem, then
+    /// each given field. Every error names the field, its value and the allowed range.
+    pub fn problem(&self) -> Result<SizingProblem, ApiError> {
+        let arch = ArchId::parse(&self.arch)?;
+        let base = preset(arch)?;
+        let vehicle = match &self.vehicle {
+            Some(changes) => overrides::apply(&base, changes)?,
+            None => base,
+        };
+        let mut p = SizingProblem::around_baseline(vehicle)?;
+        if let Some(r) = self.torque_nm {
+            p.torque_nm = r;
+        }
+        if let Some(r) = self.speed_rpm {
+            p.speed_rpm = r;
+        }
+        if let Some(g) = self.grid {
+            for (i, n) in g.iter().enumerate() {
+                if !(2..=SERVER_MAX_GRID).contains(n) {
+                    return Err(SimError::invalid(
+                        format!("grid[{i}]"),
+                        n,
+                        format!("2..={SERVER_MAX_GRID}"),
+                    )
+                    .into());
+                }
+            }
+            p.grid = g;
+        }
+        if let Some(o) = self.objective {
+            p.objective = o;
+        }
+        if let Some(m) = self.method {
+            p.method = m;
+        }
+        if let Some(m) = self.sim_method {
+            p.sim_method = m;
+        }
+        if let Some(n) = self.refine_iterations {
+            if n > SERVER_MAX_REFINE_ITERATIONS {
+                return Err(SimError::invalid(
+                    "refine_iterations",
+                    n,
+                    format!("0..={SERVER_MAX_REFINE_ITERATIONS}"),
+                )
+                .into());
+            }
+            p.refine_iterations = n;
+        }
+        if let Some(k) = self.mass_kg_per_kw {
+            p.mass_kg_per_kw = k;
+        }
+        if let Some(c) = &self.constraints {
+            let slots = [
+                (c.t_0_96_kph_s, &mut p.constraints.t_0_96_kph_s),
+                (c.t_80_129_kph_s, &mut p.constraints.t_80_129_kph_s),
+                (c.top_speed_kph, &mut p.constraints.top_speed_kph),
+                (c.peak_accel_mps2, &mut p.constraints.peak_accel_mps2),
+            ];
+            for (change, slot) in slots {
+                if let Some(bound) = change {
+                    *slot = bound;
+                }
+            }
+        }
+        check_bounds(&p)?;
+        p.validate()?;
+        Ok(p)
+    }
+}
+
+/// Constraint bounds must be finite numbers (JSON cannot say NaN, but a CLI flag could).
+fn check_bounds(p: &SizingProblem) -> Result<(), SimError> {
+    let c = &p.constraints;
+    for (name, bound) in [
+        ("t_0_96_kph_s", c.t_0_96_kph_s),
+        ("t_80_129_kph_s", c.t_80_129_kph_s),
+        ("top_speed_kph", c.top_speed_kph),
+        ("peak_accel_mps2", c.peak_accel_mps2),
+    ] {
+        let Some(b) = bound else { continue };
+        for (side, v) in [("min", b.min), ("max", b.max)] {
+            if v.is_some_and(|v| !v.is_finite()) {
+                return Err(SimError::invalid(
+                    format!("constraints.{name}.{side}"),
+                    v.unwrap_or_default(),
+                    "a finite number",
+                ));
+            }
+        }
+        if let (Some(lo), Some(hi)) = (b.min, b.max) {
+            if lo > hi {
+                return Err(SimError::invalid(
+                    format!("constraints.{name}"),
+                    format!("min {lo} > max {hi}"),
+                    "min <= max",
+                ));
+            }
+        }
+    }
+    Ok(())
+}
+
+/// Evaluations a run of `problem` plans (the grid, the baseline machine, the refinement
+/// budget), as `sim_core::optimize::run` counts them.
+pub fn planned_evaluations(problem: &SizingProblem) -> usize {
+    let refine = if problem.method == SearchMethod::GridRefine {
+        problem.refine_iterations as usize * 3 + 3
+    } else {
+        0
+    };
+    problem.grid[0] * problem.grid[1] + 1 + refine
+}
+
+/// The conventional vehicle's urban mpg (kinematic), computed once per process.
+pub fn conventional_urban_mpg() -> sim_core::Result<f64> {
+    static CACHE: OnceLock<f64> = OnceLock::new();
+    if let Some(mpg) = CACHE.get() {
+        return Ok(*mpg);
+    }
+    let mpg = fuel_economy(&conventional(), Method::Kinematic)?.urban.mpg;
+    Ok(*CACHE.get_or_init(|| mpg))
+}
+
+/// A rayon pool for design evaluations; `threads` 0 means one per core.
+pub fn evaluation_pool(threads: usize) -> Result<rayon::ThreadPool, String> {
+    rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .thread_name(|i| format!("hevlab-eval-{i}"))
+        .build()
+        .map_err(|e| format!("cannot start the evaluation threads: {e}"))
+}
+
+/// Runs `problem` with its evaluations spread over `pool`.
+///
+/// `progress` is called on this thread after every finished design; returning `false`, or
+/// setting `cancel`, stops the run (designs not yet started are skipped) with an error whose
+/// message contains "cancelled".
+pub fn run_parallel(
+    problem: &SizingProblem,
+    pool: &rayon::ThreadPool,
+    cancel: &AtomicBool,
+    progress: &mut dyn FnMut(Progress) -> bool,
+) -> sim_core::Result<SizingResult> {
+    let conventional = conventional_urban_mpg()?;
+    let mut batch = |points: &[DesignPoint], on_done: &mut dyn FnMut()| {
+        evaluate_batch(problem, pool, cancel, points, on_done)
+    };
+    let mut progress = |p: Progress| progress(p) && !cancel.load(Ordering::Relaxed);
+    run(problem, &mut batch, &mut progress, Some(conventional))
+}
+
+/// Evaluates `points` on `pool`, in order; `on_done` runs on the calling thread once per
+/// finished design, as they finish.
+fn evaluate_batch(
+    problem: &SizingProblem,
+    pool: &rayon::ThreadPool,
+    cancel: &AtomicBool,
+    points: &[DesignPoint],
+    on_done: &mut dyn FnMut(),
+) -> Vec<sim_core::Result<Evaluation>> {
+    let one = |p: DesignPoint| {
+        if cancel.load(Ordering::Relaxed) {
+            Err(cancelled())
+        } else {
+            evaluate(problem, p)
+        }
+    };
+    if let [point] = points {
+        // The refinement asks for one design at a time: no channel needed.
+        let result = pool.install(|| one(*point));
+        on_done();
+        return vec![result];
+    }
+    let (done_tx, done_rx) = mpsc::channel::<()>();
+    std::thread::scope(|scope| {
+        let evaluations = scope.spawn(move || {
+            pool.install(|| {
+                points
+                    .par_iter()
+                    .map_with(done_tx, |done_tx, &p| {
+                        let result = one(p);
+                        // The receiver outlives every sender; a failed send cannot happen.
+                        let _ = done_tx.send(());
+                        result
+                    })
+                    .collect::<Vec<_>>()
+            })
+        });
+        // Ends when the last sender (one per rayon split) is dropped, i.e. the batch is done.
+        for () in done_rx {
+            on_done();
+        }
+        evaluations.join().unwrap_or_else(|_| {
+            // A panic inside sim-core: report it as an error of every design of the batch.
+            let failed = || SimError::Unsupported {
+                what: "a design evaluation panicked (a bug in sim-core)".into(),
+            };
+            points.iter().map(|_| Err(failed())).collect()
+        })
+    })
+}
+
+/// The paper's Table 2 optimum of an architecture.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, ToSchema)]
+pub struct PaperSizing {
+    /// Rated power, kW.
+    pub rated_power_kw: f64,
+    /// Rated speed, rpm.
+    pub rated_speed_rpm: f64,
+    /// Rated torque, N·m.
+    pub rated_torque_nm: f64,
+    /// Urban mpg at that size.
+    pub urban_mpg: f64,
+}
+
+/// The paper's Table 2 (optimal traction machine per hybrid); `None` for the conventional.
+pub fn paper_table_2(arch: ArchId) -> Option<PaperSizing> {
+    let row = |kw, rpm, nm, mpg| PaperSizing {
+        rated_power_kw: kw,
+        rated_speed_rpm: rpm,
+        rated_torque_nm: nm,
+        urban_mpg: mpg,
+    };
+    match arch {
+        ArchId::Conventional => None,
+        ArchId::BIsg => Some(row(6.0, 13000.0, 84.0, 25.5)),
+        ArchId::MildCIsg => Some(row(10.0, 14000.0, 120.0, 26.4)),
+        ArchId::StrongCIsg => Some(row(26.0, 11620.0, 135.0, 33.1)),
+        ArchId::OneModeEvt => Some(row(41.0, 21238.0, 97.0, 36.7)),
+        ArchId::TwoModeEvt => Some(row(56.0, 17500.0, 162.0, 37.2)),
+    }
+}
+
+/// An evaluated design with its urban gain over the conventional vehicle.
+#[derive(Debug, Clone, Serialize)]
+pub struct DesignReport {
+    /// The evaluation (rating, mpg, feasibility, performance).
+    #[serde(flatten)]
+    pub evaluation: Evaluation,
+    /// Urban mpg gain over the conventional vehicle, %.
+    pub urban_gain_pct: f64,
+}
+
+/// What was searched.
+#[derive(Debug, Clone, Serialize)]
+pub struct ProblemReport {
+    /// Rated-torque range, N·m.
+    pub torque_nm: [f64; 2],
+    /// Rated-speed range, rpm.
+    pub speed_rpm: [f64; 2],
+    /// Grid points along torque and speed.
+    pub grid: [usize; 2],
+    /// Objective.
+    pub objective: Objective,
+    /// Search method.
+    pub method: SearchMethod,
+    /// Nelder-Mead budget, iterations.
+    pub refine_iterations: u64,
+    /// Constraints in force.
+    pub constraints: sim_core::optimize::Constraints,
+}
+
+/// The design space: only in the job result and with `--full`.
+#[derive(Debug, Clone, Serialize)]
+pub struct Surface {
+    /// Every grid design, torque-major (`grid[0]` rows of `grid[1]`).
+    pub surface: Vec<Evaluation>,
+    /// Non-dominated designs: urban mpg (max) against 0-96 km/h time (min).
+    pub pareto: Vec<Evaluation>,
+    /// Designs the refinement visited, in order.
+    pub refine_path: Vec<Evaluation>,
+}
+
+/// The outcome of one sizing run as printed by `hevlab optimize` and stored as a job result.
+#[derive(Debug, Clone, Serialize)]
+pub struct OptimizeReport {
+    /// Architecture.
+    pub arch: ArchId,
+    /// The best feasible design found (the best overall if none is feasible).
+    pub optimum: DesignReport,
+    /// The architecture's own baseline machine.
+    pub baseline: DesignReport,
+    /// The paper's Table 2 optimum, for comparison.
+    pub paper: Option<PaperSizing>,
+    /// Constraints within 2 % of their bound at the optimum.
+    pub binding_constraints: Vec<String>,
+    /// Designs simulated.
+    pub simulations: usize,
+    /// Wall time of the run, s.
+    pub elapsed_s: f64,
+    /// The problem solved.
+    pub problem: ProblemReport,
+    /// The whole design space, when asked for.
+    #[serde(flatten, skip_serializing_if = "Option::is_none")]
+    pub full: Option<Surface>,
+}
+
+impl OptimizeReport {
+    /// The report of `result`; `full` keeps the surface, Pareto front and refinement path.
+    pub fn new(
+        problem: &SizingProblem,
+        result: SizingResult,
+        elapsed_s: f64,
+        full: bool,
+    ) -> sim_core::Result<OptimizeReport> {
+        let conventional = conventional_urban_mpg()?;
+        let with_gain = |evaluation: Evaluation| DesignReport {
+            urban_gain_pct: 100.0 * (evaluation.urban_mpg / conventional - 1.0),
+            evaluation,
+        };
+        Ok(OptimizeReport {
+            arch: result.arch,
+            paper: paper_table_2(result.arch),
+            optimum: with_gain(result.optimum),
+            baseline: with_gain(result.baseline),
+            binding_constraints: result.binding_constraints,
+            simulations: result.simulations,
+            elapsed_s,
+            problem: ProblemReport {
+                torque_nm: problem.torque_nm,
+                speed_rpm: problem.speed_rpm,
+                grid: problem.grid,
+                objective: problem.objective,
+                method: problem.method,
+                refine_iterations: problem.refine_iterations,
+                constraints: problem.constraints,
+            },
+            full: full.then_some(Surface {
+                surface: result.surface,
+                pareto: result.pareto,
+                refine_path: result.refine_path,
+            }),
+        })
+    }
+}
+
+/// Builds, runs and reports one request (the command line's path; jobs use the same pieces).
+pub fn optimize(
+    request: &OptimizeRequest,
+    pool: &rayon::ThreadPool,
+    progress: &mut dyn FnMut(Progress) -> bool,
+    full: bool,
+) -> Result<OptimizeReport, ApiError> {
+    let problem = request.problem()?;
+    let started = Instant::now();
+    let result = run_parallel(&problem, pool, &AtomicBool::new(false), progress)?;
+    Ok(OptimizeReport::new(
+        &problem,
+        result,
+        started.elapsed().as_secs_f64(),
+        full,
+    )?)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use serde_json::json;
+
+    fn request(body: Value) -> OptimizeRequest {
+        serde_json::from_value(body).expect("a valid request")
+    }
+
+    #[test]
+    fn defaults_are_the_baseline_problem() {
+        let p = request(json!({"arch": "b-isg"})).problem().expect("valid");
+        let base = SizingProblem::around_baseline(preset(ArchId::BIsg).expect("preset"))
+            .expect("a hybrid");
+        assert_eq!(p, base);
+        assert_eq!(planned_evaluations(&p), 20 * 20 + 1 + 25 * 3 + 3);
+    }
+
+    #[test]
+    fn fields_override_the_defaults_and_constraints_merge() {
+        let p = request(json!({
+            "arch": "strong-c-isg", "grid": [3, 4], "torque_nm": [60, 200],
+            "speed_rpm": [8000, 22000], "vehicle": {"mass_kg": 1738},
+            "constraints": {"t_0_96_kph_s": {"max": 11.0}, "top_speed_kph": null},
+            "method": "grid", "objective": "charge-sustaining"
+        }))
+        .problem()
+        .expect("valid");
+        assert_eq!(p.grid, [3, 4]);
+        assert_eq!(p.torque_nm, [60.0, 200.0]);
+        assert_eq!(p.vehicle.mass_kg, 1738.0);
+        assert_eq!(p.method, SearchMethod::Grid);
+        assert_eq!(p.objective, Objective::ChargeSustaining);
+        assert_eq!(p.constraints.t_0_96_kph_s.and_then(|b| b.max), Some(11.0));
+        assert_eq!(p.constraints.top_speed_kph, None);
+        // Untouched constraints keep the paper's bounds.
+        assert_eq!(p.constraints.t_80_129_kph_s.and_then(|b| b.max), Some(10.4));
+        assert_eq!(planned_evaluations(&p), 13);
+    }
+
+    #[test]
+    fn errors_name_the_field() {
+        let field = |body: Value| match request(body).problem() {
+            Err(ApiError::Sim(e)) => e.field().map(str::to_string),
+            Err(ApiError::UnknownField { field, .. }) => Some(field),
+            other => panic!("expected a field error, got {other:?}"),
+        };
+        assert_eq!(
+            field(json!({"arch": "b-isg", "grid": [50, 5]})).as_deref(),
+            Some("grid[0]")
+        );
+        assert_eq!(
+            field(json!({"arch": "b-isg", "torque_nm": [0, 100]})).as_deref(),
+            Some("torque_nm")
+        );
+        assert_eq!(
+            field(json!({"arch": "b-isg", "vehicle": {"mass_kg": -5}})).as_deref(),
+            Some("mass_kg")
+        );
+        assert_eq!(
+            field(json!({"arch": "conventional"})).as_deref(),
+            Some("arch")
+        );
+        assert_eq!(
+            field(
+                json!({"arch": "b-isg", "constraints": {"top_speed_kph": {"min": 200, "max": 100}}})
+            )
+            .as_deref(),
+            Some("constraints.top_speed_kph")
+        );
+    }
+
+    #[test]
+    fn the_request_round_trips_through_json() {
+        let r = request(json!({"arch": "b-isg", "constraints": {"top_speed_kph": null}}));
+        let again: OptimizeRequest =
+            serde_json::from_str(&serde_json::to_string(&r).expect("serializes")).expect("parses");
+        // `null` (remove) survives the round trip; absent stays absent.
+        assert_eq!(again, r);
+    }
+}

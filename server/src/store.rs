@@ -1,0 +1,408 @@
+//! The durable job store: one SQLite file (`jobs.sqlite3` under `--data-dir`) in WAL mode.
+//!
+//! Every state change is one statement or one transaction, with `synchronous = FULL`, so a job
+//! that reached `done` (status, result and summary written together) survives a crash of the
+//! server or the machine. Calls block: the async handlers reach the store through
+//! `spawn_blocking`; the job workers are plain threads.
+
+use rusqlite::{params, Connection, OptionalExtension};
+use serde::{Deserialize, Serialize};
+use std::path::Path;
+use std::sync::{Mutex, MutexGuard};
+use std::time::{Duration, SystemTime, UNIX_EPOCH};
+use utoipa::ToSchema;
+
+/// The store's file name inside the data directory.
+pub const DB_FILE: &str = "jobs.sqlite3";
+
+/// A job that was started this many times without finishing (each start followed by a server
+/// stop) is marked failed on the next start rather than run again.
+pub const MAX_ATTEMPTS: i64 = 3;
+
+/// Lifecycle of a job.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, ToSchema)]
+#[serde(rename_all = "lowercase")]
+pub enum Status {
+    /// Waiting for a worker.
+    Queued,
+    /// A worker is evaluating it.
+    Running,
+    /// Finished; the result is stored.
+    Done,
+    /// Finished with an error (stored in `error`).
+    Failed,
+    /// Cancelled by `DELETE /optimize/{id}`.
+    Cancelled,
+}
+
+impl Status {
+    /// The name stored and answered.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Status::Queued => "queued",
+            Status::Running => "running",
+            Status::Done => "done",
+            Status::Failed => "failed",
+            Status::Cancelled => "cancelled",
+        }
+    }
+
+    /// Whether the job will change no more.
+    pub fn is_final(self) -> bool {
+        matches!(self, Status::Done | Status::Failed | Status::Cancelled)
+    }
+
+    fn parse(s: &str) -> rusqlite::Result<Status> {
+        Ok(match s {
+            "queued" => Status::Queued,
+            "running" => Status::Running,
+            "done" => Status::Done,
+            "failed" => Status::Failed,
+            "cancelled" => Status::Cancelled,
+            other => {
+                return Err(rusqlite::Error::FromSqlConversionFailure(
+                    0,
+                    rusqlite::types::Type::Text,
+                    format!("unknown job status `{other}`").into(),
+                ))
+            }
+        })
+    }
+}
+
+/// One stored job (the `result` JSON only when asked for: it holds the whole surface).
+#[derive(Debug, Clone, PartialEq)]
+pub struct JobRow {
+    /// Job id.
+    pub id: String,
+    /// Architecture id.
+    pub arch: String,
+    /// The request as submitted (JSON).
+    pub request: String,
+    /// Status.
+    pub status: Status,
+    /// Evaluations done.
+    pub done: u64,
+    /// Evaluations planned.
+    pub total: u64,
+    /// How many times a worker started it.
+    pub attempts: i64,
+    /// The result (JSON), when done and asked for.
+    pub result: Option<String>,
+    /// The optimum's summary (JSON), when done.
+    pub summary: Option<String>,
+    /// Why it failed or was cancelled.
+    pub error: Option<String>,
+    /// Submission time, ms since the Unix epoch.
+    pub created_ms: i64,
+    /// Start of the last attempt.
+    pub started_ms: Option<i64>,
+    /// End.
+    pub finished_ms: Option<i64>,
+}
+
+/// What [`Store::open`] found of the previous server's unfinished jobs.
+#[derive(Debug, Default, PartialEq)]
+pub struct Recovery {
+    /// Jobs queued or running when the server stopped, queued again, oldest first.
+    pub requeued: Vec<String>,
+    /// Jobs that had already been started [`MAX_ATTEMPTS`] times, now failed.
+    pub abandoned: Vec<String>,
+}
+
+/// The job store.
+#[derive(Debug)]
+pub struct Store {
+    conn: Mutex<Connection>,
+}
+
+/// Milliseconds since the Unix epoch, now.
+pub fn now_ms() -> i64 {
+    SystemTime::now()
+        .duration_since(UNIX_EPOCH)
+        .map_or(0, |d| d.as_millis() as i64)
+}
+
+/// RFC 3339 text of a time in ms since the Unix epoch, e.g. `2026-12-13T10:20:30.123Z`.
+pub fn rfc3339(ms: i64) -> String {
+    let t = UNIX_EPOCH + Duration::from_millis(ms.max(0) as u64);
+    humantime::format_rfc3339_millis(t).to_string()
+}
+
+const SCHEMA: &str = "
+CREATE TABLE IF NOT EXISTS jobs (
+    seq          INTEGER PRIMARY KEY AUTOINCREMENT,
+    id           TEXT NOT NULL UNIQUE,
+    arch         TEXT NOT NULL,
+    request      TEXT NOT NULL,
+    status       TEXT NOT NULL,
+    done         INTEGER NOT NULL DEFAULT 0,
+    total        INTEGER NOT NULL,
+    attempts     INTEGER NOT NULL DEFAULT 0,
+    result       TEXT,
+    summary      TEXT,
+    error        TEXT,
+    created_ms   INTEGER NOT NULL,
+    started_ms   INTEGER,
+    finished_ms  INTEGER
+);
+CREATE INDEX IF NOT EXISTS jobs_status ON jobs (status);
+";
+
+const COLUMNS: &str = "id, arch, request, status, done, total, attempts, summary, error, \
+                       created_ms, started_ms, finished_ms";
+
+fn row(r: &rusqlite::Row<'_>, with_result: bool) -> rusqlite::Result<JobRow> {
+    let status: String = r.get(3)?;
+    Ok(JobRow {
+        id: r.get(0)?,
+        arch: r.get(1)?,
+        request: r.get(2)?,
+        status: Status::parse(&status)?,
+        done: r.get(4)?,
+        total: r.get(5)?,
+        attempts: r.get(6)?,
+        summary: r.get(7)?,
+        error: r.get(8)?,
+        created_ms: r.get(9)?,
+        started_ms: r.get(10)?,
+        finished_ms: r.get(11)?,
+        result: if with_result { r.get(12)? } else { None },
+    })
+}
+
+impl Store {
+    /// Opens (or creates) the store in `data_dir` and recovers the previous server's
+    /// unfinished jobs: queued or running ones go back to `queued` (progress reset), except
+    /// those already started [`MAX_ATTEMPTS`] times, which fail with the reason.
+    pub fn open(data_dir: &Path) -> rusqlite::Result<(Store, Recovery)> {
+        let mut conn = Connection::open(data_dir.join(DB_FILE))?;
+        conn.busy_timeout(Duration::from_secs(5))?;
+        // WAL: readers never wait for the writer; FULL: a committed transaction survives a
+        // power cut, not only a crash of this process.
+        conn.pragma_update(None, "journal_mode", "WAL")?;
+        conn.pragma_update(None, "synchronous", "FULL")?;
+        conn.execute_batch(SCHEMA)?;
+        let recovery = Store::recover(&mut conn)?;
+        Ok((
+            Store {
+                conn: Mutex::new(conn),
+            },
+            recovery,
+        ))
+    }
+
+    fn recover(conn: &mut Connection) -> rusqlite::Result<Recovery> {
+        let tx = conn.transaction()?;
+        let now = now_ms();
+        let abandoned = {
+            let mut stmt = tx.prepare(
+                "UPDATE jobs SET status = 'failed', finished_ms = ?1,
+                     error = 'the server stopped during each of its ' || attempts || ' attempts; not run again'
+                 WHERE status IN ('queued', 'running') AND attempts >= ?2
+                 RETURNING id",
+            )?;
+            let ids = stmt
+                .query_map(params![now, MAX_ATTEMPTS], |r| r.get(0))?
+                .collect::<rusqlite::Result<Vec<String>>>()?;
+            ids
+        };
+        tx.execute(
+            "UPDATE jobs SET status = 'queued', done = 0, started_ms = NULL
+             WHERE status IN ('queued', 'running')",
+            [],
+        )?;
+        let requeued = {
+            let mut stmt =
+                tx.prepare("SELECT id FROM jobs WHERE status = 'queued' ORDER BY seq")?;
+            let ids = stmt
+                .query_map([], |r| r.get(0))?
+                .collect::<rusqlite::Result<Vec<String>>>()?;
+            ids
+        };
+        tx.commit()?;
+        Ok(Recovery {
+            requeued,
+            abandoned,
+        })
+    }
+
+    fn conn(&self) -> MutexGuard<'_, Connection> {
+        // A panic while holding the lock leaves the connection usable: SQLite rolls back.
+        self.conn
+            .lock()
+            .unwrap_or_else(|poisoned| poisoned.into_inner())
+    }
+
+    /// Stores a new queued job.
+    pub fn insert(
+        &self,
+        id: &str,
+        arch: &str,
+        request: &str,
+        total: u64,
+        created_ms: i64,
+    ) -> rusqlite::Result<()> {
+        self.conn().execute(
+            "INSERT INTO jobs (id, arch, request, status, total, created_ms)
+             VALUES (?1, ?2, ?3, 'queued', ?4, ?5)",
+            params![id, arch, request, total, created_ms],
+        )?;
+        Ok(())
+    }
+
+    /// One job; its `result` too when `with_result`.
+    pub fn get(&self, id: &str, with_result: bool) -> rusqlite::Result<Option<JobRow>> {
+        let sql = format!(
+            "SELECT {COLUMNS}, {} FROM jobs WHERE id = ?1",
+            if with_result { "result" } else { "NULL" }
+        );
+        self.conn()
+            .query_row(&sql, [id], |r| row(r, with_result))
+            .optional()
+    }
+
+    /// The newest `limit` jobs, newest first, without results.
+    pub fn list(&self, limit: usize) -> rusqlite::Result<Vec<JobRow>> {
+        let conn = self.conn();
+        let mut stmt = conn.prepare(&format!(
+            "SELECT {COLUMNS}, NULL FROM jobs ORDER BY seq DESC LIMIT ?1"
+        ))?;
+        let rows = stmt
+            .query_map([limit as i64], |r| row(r, false))?
+            .collect::<rusqlite::Result<Vec<_>>>()?;
+        Ok(rows)
+    }
+
+    /// Marks a queued job running (one more attempt); `None` if it is no longer queued.
+    pub fn start(&self, id: &str) -> rusqlite::Result<Option<String>> {
+        self.conn()
+            .query_row(
+                "UPDATE jobs SET status = 'running', started_ms = ?2, done = 0,
+                     attempts = attempts + 1
+                 WHERE id = ?1 AND status = 'queued'
+                 RETURNING request",
+                params![id, now_ms()],
+                |r| r.get(0),
+            )
+            .optional()
+    }
+
+    /// Records progress of a running job.
+    pub fn progress(&self, id: &str, done: u64, total: u64) -> rusqlite::Result<()> {
+        self.conn().execute(
+            "UPDATE jobs SET done = ?2, total = ?3 WHERE id = ?1 AND status = 'running'",
+            params![id, done, total],
+        )?;
+        Ok(())
+    }
+
+    /// Finishes a job as done, storing status, progress, result and summary in one
+    /// transaction.
+    pub fn finish_done(
+        &self,
+        id: &str,
+        done: u64,
+        result: &str,
+        summary: &str,
+    ) -> rusqlite::Result<()> {
+        let mut conn = self.conn();
+        let tx = conn.transaction()?;
+        tx.execute(
+            "UPDATE jobs SET status = 'done', done = ?2, total = ?2, result = ?3, summary = ?4,
+                 error = NULL, finished_ms = ?5
+             WHERE id = ?1",
+            params![id, done, result, summary, now_ms()],
+        )?;
+        tx.commit()
+    }
+
+    /// Finishes a job as failed or cancelled with the reason. Returns whether the job was
+    /// still unfinished (a finished job is never changed).
+    pub fn finish_error(&self, id: &str, status: Status, error: &str) -> rusqlite::Result<bool> {
+        let changed = self.conn().execute(
+            "UPDATE jobs SET status = ?2, error = ?3, finished_ms = ?4
+             WHERE id = ?1 AND status IN ('queued', 'running')",
+            params![id, status.as_str(), error, now_ms()],
+        )?;
+        Ok(changed == 1)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn temp_dir(name: &str) -> std::path::PathBuf {
+        let dir = std::env::temp_dir().join(format!(
+            "hevlab-store-{}-{name}-{}",
+            std::process::id(),
+            now_ms()
+        ));
+        std::fs::create_dir_all(&dir).expect("temp dir");
+        dir
+    }
+
+    #[test]
+    fn a_finished_job_survives_reopening_and_unfinished_ones_are_requeued() {
+        let dir = temp_dir("reopen");
+        {
+            let (store, recovery) = Store::open(&dir).expect("open");
+            assert_eq!(recovery, Recovery::default());
+            store.insert("a", "b-isg", "{}", 5, 1).expect("insert");
+            store.insert("b", "b-isg", "{}", 5, 2).expect("insert");
+            store.insert("c", "b-isg", "{}", 5, 3).expect("insert");
+            assert!(store.start("a").expect("start").is_some());
+            store
+                .finish_done("a", 5, "{\"x\":1}", "{}")
+                .expect("finish");
+            assert!(store.start("b").expect("start").is_some());
+            store.progress("b", 3, 5).expect("progress");
+            // `c` stays queued; the "server" stops here.
+        }
+        let (store, recovery) = Store::open(&dir).expect("reopen");
+        assert_eq!(recovery.requeued, ["b", "c"]);
+        let a = store.get("a", true).expect("get").expect("exists");
+        assert_eq!(a.status, Status::Done);
+        assert_eq!(a.result.as_deref(), Some("{\"x\":1}"));
+        let b = store.get("b", false).expect("get").expect("exists");
+        assert_eq!((b.status, b.done, b.attempts), (Status::Queued, 0, 1));
+        assert_eq!(store.list(10).expect("list").len(), 3);
+        let _ = std::fs::remove_dir_all(dir);
+    }
+
+    #[test]
+    fn a_job_that_keeps_stopping_the_server_is_failed_with_the_reason() {
+        let dir = temp_dir("abandon");
+        {
+            let (store, _) = Store::open(&dir).expect("open");
+            store.insert("a", "b-isg", "{}", 5, 1).expect("insert");
+        }
+        for _ in 0..MAX_ATTEMPTS {
+            let (store, _) = Store::open(&dir).expect("open");
+            assert!(store.start("a").expect("start").is_some());
+        }
+        let (store, recovery) = Store::open(&dir).expect("open");
+        assert_eq!(recovery.abandoned, ["a"]);
+        let a = store.get("a", false).expect("get").expect("exists");
+        assert_eq!(a.status, Status::Failed);
+        assert!(a.error.is_some_and(|e| e.contains("3 attempts")));
+        let _ = std::fs::remove_dir_all(dir);
+    }
+
+    #[test]
+    fn a_finished_job_is_never_changed_by_a_late_cancel() {
+        let dir = temp_dir("final");
+        let (store, _) = Store::open(&dir).expect("open");
+        store.insert("a", "b-isg", "{}", 5, 1).expect("insert");
+        store.finish_done("a", 5, "{}", "{}").expect("finish");
+        assert!(!store
+            .finish_error("a", Status::Cancelled, "late")
+            .expect("update"));
+        assert_eq!(
+            store.get("a", false).expect("get").expect("exists").status,
+            Status::Done
+        );
+        let _ = std::fs::remove_dir_all(dir);
+    }
+}
