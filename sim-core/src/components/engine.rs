@@ -33,6 +33,8 @@ const SATURN_MAP_JSON: &str =
     include_str!("../../../assets/maps/engine_FC_SI95_saturn_1p9L_95kW.json");
 /// Base map's speed of rated power (95 kW at 6000 rpm), rpm.
 const BASE_RATED_SPEED_RPM: f64 = 6000.0;
+/// Columns prepended below the map's lowest torque row (Willans extension).
+const WILLANS_COLUMNS: usize = 3;
 /// Base map's first WOT torque peak, rpm (165.4 N·m at 2500 rpm).
 const BASE_TORQUE_PEAK_SPEED_RPM: f64 = 2500.0;
 
@@ -106,17 +108,28 @@ impl Engine {
             .map(|&n| rpm_to_rad_per_s(n * k_speed))
             .collect();
         let torques: Vec<f64> = base.torque_nm.iter().map(|&t| t * k_torque).collect();
-        let mut z = Vec::with_capacity(speeds.len() * torques.len());
+        // Below the lowest row the fuel rate follows the Willans line through the two lowest
+        // rows: prepend WILLANS_COLUMNS columns on that line, so one bilinear lookup serves all
+        // torques (the line is exact under bilinear interpolation; the zero floor is applied
+        // after the lookup).
+        let n_t = torques.len() + WILLANS_COLUMNS;
+        let mut z = Vec::with_capacity(speeds.len() * n_t);
         for row in &base.fuel_rate_g_per_s_derived.values {
+            let f0 = row[0] * k_speed * k_torque;
+            let f1 = row[1] * k_speed * k_torque;
+            for k in (1..=WILLANS_COLUMNS).rev() {
+                z.push(f0 - (f1 - f0) * k as f64);
+            }
             z.extend(row.iter().map(|f| f * k_speed * k_torque));
         }
+        let step = torques[1] - torques[0];
         let fuel_map = Grid2::new(
             speeds[0],
             speeds[1] - speeds[0],
             speeds.len(),
-            torques[0],
-            torques[1] - torques[0],
-            torques.len(),
+            torques[0] - step * WILLANS_COLUMNS as f64,
+            step,
+            n_t,
             z,
         );
 
@@ -178,16 +191,7 @@ impl Engine {
     /// Steady-state fuel rate (g/s) at speed `w` (rad/s) and brake torque `t` (N·m), fuel on.
     #[inline]
     pub fn fuel_rate(&self, w: f64, t: f64) -> f64 {
-        if t >= self.lowest_map_torque_nm {
-            self.fuel_map.eval(w, t)
-        } else {
-            let f0 = self.fuel_map.eval(w, self.lowest_map_torque_nm);
-            let f1 = self
-                .fuel_map
-                .eval(w, self.lowest_map_torque_nm + self.map_torque_step_nm);
-            let slope = (f1 - f0) / self.map_torque_step_nm;
-            (f0 + slope * (t - self.lowest_map_torque_nm)).max(0.0)
-        }
+        self.fuel_map.eval(w, t).max(0.0)
     }
 
     /// Brake thermal efficiency at (`w`, `t`), 0..1.
