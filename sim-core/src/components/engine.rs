@@ -70,8 +70,6 @@ fn base_map() -> &'static SaturnMap {
 #[derive(Debug, Clone, PartialEq)]
 pub struct Engine {
     fuel_map: Grid2,
-    lowest_map_torque_nm: f64,
-    map_torque_step_nm: f64,
     wot: Table1,
     closed_throttle_coefficient: f64,
     /// Idle speed, rad/s.
@@ -156,8 +154,6 @@ impl Engine {
             wy.push(0.9 * doc.peak_power_w / rpm_to_rad_per_s(n_max));
         }
         Engine {
-            lowest_map_torque_nm: torques[0],
-            map_torque_step_nm: torques[1] - torques[0],
             fuel_map,
             wot: Table1::new(wx, wy),
             closed_throttle_coefficient: 4.448 / 3.281 * doc.displacement_l * 61.02 / 24.0,
