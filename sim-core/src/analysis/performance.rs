@@ -235,7 +235,7 @@ fn launch(veh: &Conventional) -> Launch {
 }
 
 /// Step length of the hybrids' full-pedal runs, s.
-const HYBRID_DT_S: f64 = 0.02;
+const HYBRID_DT_S: f64 = 0.05;
 /// A step so long that inertia and start energies vanish: steady-state evaluations.
 const STEADY_DT_S: f64 = 1.0e6;
 
