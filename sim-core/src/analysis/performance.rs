@@ -278,7 +278,7 @@ fn hybrid_performance(h: &Hybrid, arch: ArchId) -> PerformanceReport {
     let (mut peak, mut t_peak) = (0.0, 0.0);
     let marks = [48.0, 96.0, 80.5, 128.7].map(kph_to_mps);
     let mut times = [f64::NAN; 4];
-    while t < 90.0 && times.iter().any(|x| x.is_nan()) {
+    while t < 60.0 && times.iter().any(|x| x.is_nan()) {
         let frac = if tau > 0.0 {
             1.0 - (-(t + HYBRID_DT_S) / tau).exp()
         } else {
@@ -317,12 +317,13 @@ fn hybrid_performance(h: &Hybrid, arch: ArchId) -> PerformanceReport {
         hybrid_force(h, &mut s, v, grade, 1.0, STEADY_DT_S).min(c.traction_limit_n(0.0, grade))
     };
     let surplus = |v: f64| sustained(v, 0.0) - c.road_load(v, 0.0).total_n();
+    // Highest crossing: coarse scan down from 80 m/s, then bisect to 1 mm/s.
     let mut vt = 80.0;
     while vt > 0.0 && surplus(vt) < 0.0 {
-        vt -= 1.0;
+        vt -= 5.0;
     }
-    let (mut lo, mut hi) = (vt, vt + 1.0);
-    for _ in 0..25 {
+    let (mut lo, mut hi) = (vt.max(0.0), vt + 5.0);
+    for _ in 0..13 {
         let mid = 0.5 * (lo + hi);
         if surplus(mid) >= 0.0 {
             lo = mid;
@@ -333,7 +334,7 @@ fn hybrid_performance(h: &Hybrid, arch: ArchId) -> PerformanceReport {
     let v88 = kph_to_mps(88.5);
     let (mut glo, mut ghi) = (0.0, 1.0);
     if sustained(v88, 0.0) >= c.road_load(v88, 0.0).total_n() {
-        for _ in 0..30 {
+        for _ in 0..20 {
             let mid = 0.5 * (glo + ghi);
             if sustained(v88, mid) >= c.road_load(v88, mid).total_n() {
                 glo = mid;

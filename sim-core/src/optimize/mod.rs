@@ -402,6 +402,9 @@ pub struct SizingResult {
     pub pareto: Vec<Evaluation>,
     /// Designs the refinement visited, in order.
     pub refine_path: Vec<Evaluation>,
+    /// Why the refinement stopped early, if it did.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub refine_note: Option<String>,
 }
 
 /// Evaluates a batch of designs; `on_done` is called once per finished design. The server
@@ -434,11 +437,17 @@ pub fn cancelled() -> SimError {
 /// Penalized cost for the refinement: −mpg plus 2 mpg per unit of relative violation; outside
 /// the bounds, a steep wall.
 fn penalized(problem: &SizingProblem, e: &Evaluation) -> f64 {
-    let mut cost = -e.objective_mpg;
-    for v in &e.violations {
-        cost += 2.0 + 50.0 * ((v.value - v.limit) / v.limit).abs();
-    }
     let _ = problem;
+    let mut cost = if e.objective_mpg.is_finite() {
+        -e.objective_mpg
+    } else {
+        0.0
+    };
+    for v in &e.violations {
+        let rel = ((v.value - v.limit) / v.limit).abs();
+        // A figure never reached (e.g. 96 km/h within the test time) is NaN: a full penalty.
+        cost += 2.0 + 50.0 * if rel.is_finite() { rel.min(2.0) } else { 2.0 };
+    }
     cost
 }
 
@@ -446,7 +455,7 @@ struct RefineProblem<'a, 'b> {
     problem: &'a SizingProblem,
     eval: RefCell<&'a mut BatchEvaluator<'b>>,
     progress: RefCell<&'a mut dyn FnMut(Progress) -> bool>,
-    path: RefCell<Vec<Evaluation>>,
+    path: &'a RefCell<Vec<Evaluation>>,
     done: RefCell<usize>,
     total: usize,
 }
@@ -541,6 +550,7 @@ pub fn run(
         }
     });
     let mut refine_path = Vec::new();
+    let mut refine_note: Option<String> = None;
     let mut simulations = surface.len() + 1;
     if problem.method == SearchMethod::GridRefine && problem.refine_iterations > 0 {
         let nx = (optimum.rated_torque_nm - problem.torque_nm[0])
@@ -555,11 +565,12 @@ pub fn run(
             vec![(start[0] + hx).min(1.0), start[1]],
             vec![start[0], (start[1] + hy).min(1.0)],
         ];
+        let path = RefCell::new(Vec::new());
         let rp = RefineProblem {
             problem,
             eval: RefCell::new(eval),
             progress: RefCell::new(&mut *progress),
-            path: RefCell::new(Vec::new()),
+            path: &path,
             done: RefCell::new(done),
             total,
         };
@@ -571,22 +582,14 @@ pub fn run(
         let outcome = Executor::new(rp, solver)
             .configure(|s| s.max_iters(problem.refine_iterations))
             .run();
-        match outcome {
-            Ok(res) => {
-                let rp = res.problem.problem.as_ref();
-                if let Some(rp) = rp {
-                    refine_path = rp.path.borrow().clone();
-                }
+        if let Err(e) = outcome {
+            if e.to_string().contains("cancelled") {
+                return Err(cancelled());
             }
-            Err(e) => {
-                if e.to_string().contains("cancelled") {
-                    return Err(cancelled());
-                }
-                return Err(SimError::Unsupported {
-                    what: format!("refinement failed: {e}"),
-                });
-            }
+            // A solver failure keeps every design evaluated so far; the note says why.
+            refine_note = Some(format!("refinement stopped early: {e}"));
         }
+        refine_path = path.into_inner();
         simulations += refine_path.len();
         for e in &refine_path {
             if better(e, &optimum) {
@@ -631,6 +634,7 @@ pub fn run(
         grid: problem.grid,
         pareto,
         refine_path,
+        refine_note,
     })
 }
 
