@@ -35,9 +35,11 @@ pub fn from_value<T: DeserializeOwned>(value: Value) -> Result<T, ApiError> {
         match unknown_field(&message) {
             Some((name, known)) => ApiError::UnknownField {
                 scope: "request",
-                // The path already ends with the unknown key (serde_path_to_error tracks it).
-                field: if path.is_empty() || path == name || path.ends_with(&format!(".{name}")) {
-                    path_or(path, name)
+                // serde_path_to_error's path already ends with the unknown key.
+                field: if path.is_empty() {
+                    name
+                } else if path == name || path.ends_with(&format!(".{name}")) {
+                    path
                 } else {
                     format!("{path}.{name}")
                 },
@@ -53,14 +55,6 @@ pub fn from_value<T: DeserializeOwned>(value: Value) -> Result<T, ApiError> {
             },
         }
     })
-}
-
-fn path_or(path: String, name: String) -> String {
-    if path.is_empty() {
-        name
-    } else {
-        path
-    }
 }
 
 /// Reads serde's `unknown field `x`, expected one of `a`, `b`` message: the name and the

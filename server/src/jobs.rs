@@ -464,8 +464,7 @@ impl Jobs {
                     lock(&self.live).remove(&id);
                     continue;
                 }
-                Ok(Err(message)) if live.cancel.load(Ordering::Relaxed) => {
-                    let _ = message;
+                Ok(Err(_)) if live.cancel.load(Ordering::Relaxed) => {
                     (Status::Cancelled, Some("cancelled by request".to_string()))
                 }
                 Ok(Err(message)) => (Status::Failed, Some(message)),

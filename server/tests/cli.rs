@@ -217,3 +217,205 @@ fn unknown_method_fails() {
     ]));
     assert!(stderr.contains("fast"), "{stderr}");
 }
+
+// ---- optimize, compare, resized motors ----------------------------------------------------
+
+#[test]
+fn optimize_json_has_the_issue_fields_and_no_surface() {
+    let report = stdout_json(&hevlab(&[
+        "optimize", "--arch", "b-isg", "--grid", "2x2", "--method", "grid", "--json",
+    ]));
+    for key in [
+        "rated_torque_nm",
+        "rated_speed_rpm",
+        "rated_power_kw",
+        "urban_mpg",
+        "urban_gain_pct",
+    ] {
+        assert!(
+            report["optimum"][key].is_number(),
+            "optimum.{key}: {report}"
+        );
+    }
+    assert!(report["optimum"]["feasible"].is_boolean(), "{report}");
+    assert!(report["baseline"]["urban_mpg"].is_number(), "{report}");
+    assert!(report["binding_constraints"].is_array(), "{report}");
+    assert_eq!(report["simulations"], 5);
+    assert!(report["elapsed_s"].as_f64().is_some_and(|s| s > 0.0));
+    assert_eq!(report["arch"], "b-isg");
+    assert_eq!(report["paper"]["rated_torque_nm"], 84.0);
+    assert!(report.get("surface").is_none(), "the surface needs --full");
+    // The bounds given are the grid's corners.
+    let report = stdout_json(&hevlab(&[
+        "optimize",
+        "--arch",
+        "b-isg",
+        "--grid",
+        "2x2",
+        "--method",
+        "grid",
+        "--torque",
+        "50:150",
+        "--speed",
+        "9000:15000",
+        "--json",
+        "--full",
+    ]));
+    let surface = report["surface"]
+        .as_array()
+        .expect("--full has the surface");
+    assert_eq!(surface.len(), 4);
+    assert_eq!(surface[0]["rated_torque_nm"], 50.0);
+    assert_eq!(surface[3]["rated_speed_rpm"], 15000.0);
+}
+
+#[test]
+fn optimize_all_is_an_array_of_the_five_hybrids() {
+    let out = hevlab(&[
+        "optimize", "--all", "--grid", "2x2", "--method", "grid", "--json",
+    ]);
+    let reports = stdout_json(&out);
+    let archs: Vec<&str> = reports
+        .as_array()
+        .expect("an array")
+        .iter()
+        .filter_map(|r| r["arch"].as_str())
+        .collect();
+    assert_eq!(
+        archs,
+        [
+            "b-isg",
+            "mild-c-isg",
+            "strong-c-isg",
+            "one-mode-evt",
+            "two-mode-evt"
+        ]
+    );
+    // Not a terminal: one progress line per architecture, no redrawn bar.
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(stderr.lines().count(), 5, "{stderr}");
+    assert!(!stderr.contains('\r'), "{stderr}");
+}
+
+#[test]
+fn optimize_table_prints_units() {
+    let out = hevlab(&[
+        "optimize",
+        "--arch",
+        "mild-c-isg",
+        "--grid",
+        "2x2",
+        "--method",
+        "grid",
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        text.lines()
+            .any(|l| l.starts_with("optimum.rated_power_kw ") && l.ends_with(" kW")),
+        "{text}"
+    );
+}
+
+#[test]
+fn optimize_rejects_bad_problems_naming_the_field() {
+    let stderr = stderr_of_failure(&hevlab(&["optimize", "--arch", "conventional"]));
+    assert!(stderr.contains("`arch`"), "{stderr}");
+    let stderr = stderr_of_failure(&hevlab(&["optimize", "--arch", "b-isg", "--grid", "50x5"]));
+    assert!(
+        stderr.contains("grid[0]") && stderr.contains("2..=40"),
+        "{stderr}"
+    );
+    let stderr = stderr_of_failure(&hevlab(&[
+        "optimize", "--arch", "b-isg", "--torque", "0:100",
+    ]));
+    assert!(stderr.contains("torque_nm"), "{stderr}");
+    let stderr = stderr_of_failure(&hevlab(&["optimize", "--arch", "b-isg", "--grid", "20"]));
+    assert!(stderr.contains("NxM"), "{stderr}");
+    let stderr = stderr_of_failure(&hevlab(&[
+        "optimize", "--arch", "b-isg", "--method", "fast",
+    ]));
+    assert!(stderr.contains("fast"), "{stderr}");
+    let stderr = stderr_of_failure(&hevlab(&["optimize", "--all", "--torque", "1:2"]));
+    assert!(stderr.contains("--torque"), "{stderr}");
+}
+
+#[test]
+fn compare_json_is_table_1_with_the_papers_values() {
+    let rows = stdout_json(&hevlab(&["compare", "--json"]));
+    let rows = rows.as_array().expect("an array");
+    assert_eq!(rows.len(), 6);
+    assert_eq!(rows[0]["arch"], "conventional");
+    assert_eq!(rows[5]["arch"], "two-mode-evt");
+    assert_eq!(rows[5]["paper"]["urban_mpg"], 36.3);
+    for row in rows {
+        for key in [
+            "urban_mpg",
+            "highway_mpg",
+            "composite_mpg",
+            "t_0_96_kph_s",
+            "urban_gain_pct",
+        ] {
+            assert!(row[key].is_number(), "{key}: {row}");
+        }
+    }
+    let out = hevlab(&["compare"]);
+    assert!(out.status.success());
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        text.contains("(22.2)") && text.contains("two-mode-evt"),
+        "{text}"
+    );
+}
+
+#[test]
+fn motor_flags_resize_a_hybrids_traction_machine() {
+    let perf = |extra: &[&str]| {
+        let mut args = vec!["performance", "--arch", "strong-c-isg", "--json"];
+        args.extend_from_slice(extra);
+        stdout_json(&hevlab(&args))
+    };
+    let base = perf(&[]);
+    let small = perf(&["--motor-torque", "40", "--motor-speed", "8000"]);
+    // The strong C-ISG launches on its machine: a much smaller one is slower off the line.
+    assert!(
+        small["t_0_48_kph_s"].as_f64() > base["t_0_48_kph_s"].as_f64(),
+        "{small} vs {base}"
+    );
+    let fe = stdout_json(&hevlab(&[
+        "fuel-economy",
+        "--arch",
+        "b-isg",
+        "--motor-torque",
+        "100",
+        "--json",
+    ]));
+    assert!(fe["urban"]["mpg"].is_number(), "{fe}");
+}
+
+#[test]
+fn motor_flags_fail_for_the_conventional_and_for_bad_values() {
+    let stderr = stderr_of_failure(&hevlab(&[
+        "fuel-economy",
+        "--arch",
+        "conventional",
+        "--motor-torque",
+        "100",
+    ]));
+    assert!(
+        stderr.contains("--motor-torque") && stderr.contains("conventional"),
+        "{stderr}"
+    );
+    let stderr = stderr_of_failure(&hevlab(&[
+        "performance",
+        "--arch",
+        "b-isg",
+        "--motor-torque",
+        "0",
+    ]));
+    assert!(stderr.contains("rated_torque_nm"), "{stderr}");
+}
