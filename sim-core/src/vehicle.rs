@@ -122,6 +122,11 @@ pub struct ControlDoc {
     /// Mild hybrids (with a converter): the lock-up clutch stays closed in deceleration down to
     /// this speed while the engine spins, so the crank machine can regenerate, km/h.
     pub coast_lockup_speed_kph: f64,
+    /// SOC at which the full-pedal tests run. The presets use the SOC floor (0.52): there the
+    /// strategy may not propel from the battery, which is the sustained worst case and what the
+    /// paper's mild-hybrid figures show (its B-ISG and C-ISG accelerate as the conventional
+    /// vehicle scaled by mass). Raise it (e.g. to 0.60) to rate performance with battery assist.
+    pub performance_soc: f64,
 }
 
 /// Final drive (differential) parameters.
@@ -564,6 +569,13 @@ impl VehicleDoc {
                 k.coast_lockup_speed_kph,
                 0.0,
                 120.0,
+            );
+            check(
+                c,
+                "hybrid.control.performance_soc",
+                k.performance_soc,
+                k.soc_min,
+                k.soc_max,
             );
         }
         e

@@ -262,16 +262,17 @@ fn hybrid_force(
     (r.required_force_n - r.shortfall_n).max(0.0)
 }
 
-/// The seven tests for a hybrid, using its strategy's own candidates at full demand. Launch and
-/// passing use the battery from SOC 0.60 within its power limit; top speed and gradeability are
-/// sustained figures, so the battery may not discharge beyond the accessories (the state is
-/// held at the SOC floor).
+/// The seven tests for a hybrid, using its strategy's own candidates at full demand,
+/// quasi-statically (the best force the candidates deliver at each speed). Launch and passing
+/// start from `hybrid.control.performance_soc` (presets: the SOC floor, where the battery may not
+/// propel); top speed and gradeability are sustained figures, so the battery may not discharge
+/// beyond the accessories (the state is held at the SOC floor).
 fn hybrid_performance(h: &Hybrid, arch: ArchId) -> PerformanceReport {
     let c = &h.base.chassis;
     let m_eq = c.equivalent_mass_kg();
     let tau = h.base.engine.torque_build_up_time_s;
     let st = PowertrainState {
-        soc: h.strategy_soc_min(),
+        soc: h.performance_soc,
         ..h.initial_state()
     };
     let (mut v, mut t, mut a_prev) = (0.0_f64, 0.0_f64, 0.0_f64);

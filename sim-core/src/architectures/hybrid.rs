@@ -126,6 +126,8 @@ pub struct Hybrid {
     pub start_fuel_g: f64,
     /// Initial SOC.
     pub soc_initial: f64,
+    /// SOC of the full-pedal tests.
+    pub performance_soc: f64,
     /// Mild hybrids: lowest speed at which the lock-up clutch stays closed in deceleration, m/s.
     pub coast_lockup_speed_mps: f64,
     /// Engine candidates (speed rad/s, torque N·m): best-efficiency line and full load.
@@ -349,6 +351,7 @@ impl Hybrid {
             start_fuel_g: START_FUEL_IDLE_SECONDS
                 * base.engine.fuel_rate(base.engine.idle_speed, 0.0),
             soc_initial: c.soc_initial,
+            performance_soc: c.performance_soc,
             coast_lockup_speed_mps: c.coast_lockup_speed_kph / 3.6,
             engine_points,
             evt_engine_speeds,
@@ -541,7 +544,6 @@ impl Hybrid {
     fn mild_candidates(&self, ctx: &Ctx, t_wheel: f64, consider: &mut impl FnMut(Option<Outcome>)) {
         let b = &self.base;
         let e = &b.engine;
-        let t_out = b.final_drive.input_torque(t_wheel);
         // Mild hybrids keep the lock-up clutch closed while decelerating with the engine
         // spinning, down to the coast lock-up speed, so the machine can regenerate.
         let locked = b.converter.as_ref().is_none_or(|tc| {
@@ -563,6 +565,27 @@ impl Hybrid {
         }
         let opt = b.optimal_speed.eval(ctx.p_demand);
         let ratio = b.cvt.scheduled_ratio(ctx.w_out, ctx.p_demand, opt);
+        self.mild_at_ratio(ctx, t_wheel, locked, ratio, consider);
+        // At high demand the CVT may also put the engine at its rated-power speed (full pedal).
+        if ctx.p_demand > 0.5 * e.peak_power_w && ctx.w_out > 0.0 {
+            let full = (e.peak_power_speed / ctx.w_out).clamp(b.cvt.min_ratio, b.cvt.max_ratio);
+            if (full - ratio).abs() > 1e-3 {
+                self.mild_at_ratio(ctx, t_wheel, locked, full, consider);
+            }
+        }
+    }
+
+    fn mild_at_ratio(
+        &self,
+        ctx: &Ctx,
+        t_wheel: f64,
+        locked: bool,
+        ratio: f64,
+        consider: &mut impl FnMut(Option<Outcome>),
+    ) {
+        let b = &self.base;
+        let e = &b.engine;
+        let t_out = b.final_drive.input_torque(t_wheel);
         // Crank-side torque need (without the machine) and the converter loss.
         let (w, t_need, conv_loss, t_wheel_dl, trans) = if locked {
             let rt = ratio
