@@ -477,6 +477,13 @@ impl ProgressLine {
         if self.tty {
             self.draw();
             eprintln!();
+        } else if self.runs.len() > 1 {
+            let designs: usize = self.runs.iter().map(|r| r.1).sum();
+            eprintln!(
+                "optimize: {} architectures, {designs} simulations in {:.1} s",
+                self.runs.len(),
+                self.started.elapsed().as_secs_f64()
+            );
         }
     }
 }
@@ -511,13 +518,14 @@ fn run_optimize(args: &OptimizeArgs) -> Result<(), CliError> {
     let started = Instant::now();
     let progress = Mutex::new(ProgressLine::new(&archs));
     let lock = || progress.lock().unwrap_or_else(|p| p.into_inner());
-    // Two runs at a time: while one refines (one design after another), the other's grid
-    // keeps the remaining cores busy.
+    // Every run at once, all feeding the one pool: while one refines (one design after
+    // another), the others' grids keep the remaining cores busy, so the cores stay full until
+    // the last run ends.
     let next = AtomicUsize::new(0);
     let results: Vec<Mutex<Option<Result<OptimizeReport, ApiError>>>> =
         requests.iter().map(|_| Mutex::new(None)).collect();
     std::thread::scope(|scope| {
-        for _ in 0..requests.len().min(2) {
+        for _ in 0..requests.len() {
             scope.spawn(|| loop {
                 let i = next.fetch_add(1, Ordering::Relaxed);
                 let Some(request) = requests.get(i) else {

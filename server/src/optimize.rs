@@ -338,7 +338,7 @@ fn evaluate_batch(
         if cancel.load(Ordering::Relaxed) {
             Err(cancelled())
         } else {
-            evaluate(problem, p).map(|e| never_reached_is_infinite(problem, e))
+            evaluate(problem, p)
         }
     };
     if let [point] = points {
@@ -374,30 +374,6 @@ fn evaluate_batch(
             points.iter().map(|_| Err(failed())).collect()
         })
     })
-}
-
-/// A performance figure that is never reached (a 80-129 km/h time of a machine too slow to
-/// get there) comes back as NaN; its violation is infinitely far from the bound, not "not a
-/// number": the refinement's penalized cost then stays ordered (a NaN cost stops argmin's
-/// Nelder-Mead with "reached unreachable point"). The JSON is the same (`null` either way).
-fn never_reached_is_infinite(problem: &SizingProblem, mut e: Evaluation) -> Evaluation {
-    let c = &problem.constraints;
-    for v in e.violations.iter_mut().filter(|v| v.value.is_nan()) {
-        let bound = match v.constraint.as_str() {
-            "t_0_96_kph_s" => c.t_0_96_kph_s,
-            "t_80_129_kph_s" => c.t_80_129_kph_s,
-            "top_speed_kph" => c.top_speed_kph,
-            "peak_accel_mps2" => c.peak_accel_mps2,
-            _ => None,
-        };
-        let broke_max = bound.and_then(|b| b.max) == Some(v.limit);
-        v.value = if broke_max {
-            f64::INFINITY
-        } else {
-            f64::NEG_INFINITY
-        };
-    }
-    e
 }
 
 /// The paper's Table 2 optimum of an architecture.
@@ -463,6 +439,8 @@ pub struct ProblemReport {
 /// The design space: only in the job result and with `--full`.
 #[derive(Debug, Clone, Serialize)]
 pub struct Surface {
+    /// Grid shape: points along torque and speed.
+    pub grid: [usize; 2],
     /// Every grid design, torque-major (`grid[0]` rows of `grid[1]`).
     pub surface: Vec<Evaluation>,
     /// Non-dominated designs: urban mpg (max) against 0-96 km/h time (min).
@@ -486,6 +464,9 @@ pub struct OptimizeReport {
     pub binding_constraints: Vec<String>,
     /// Designs simulated.
     pub simulations: usize,
+    /// Why the refinement stopped early, if it did (the grid's optimum then stands).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub refine_note: Option<String>,
     /// Wall time of the run, s.
     pub elapsed_s: f64,
     /// The problem solved.
@@ -515,6 +496,7 @@ impl OptimizeReport {
             baseline: with_gain(result.baseline),
             binding_constraints: result.binding_constraints,
             simulations: result.simulations,
+            refine_note: result.refine_note,
             elapsed_s,
             problem: ProblemReport {
                 torque_nm: problem.torque_nm,
@@ -526,6 +508,7 @@ impl OptimizeReport {
                 constraints: problem.constraints,
             },
             full: full.then_some(Surface {
+                grid: result.grid,
                 surface: result.surface,
                 pareto: result.pareto,
                 refine_path: result.refine_path,
@@ -622,32 +605,6 @@ mod tests {
             .as_deref(),
             Some("constraints.top_speed_kph")
         );
-    }
-
-    #[test]
-    fn a_figure_never_reached_violates_its_bound_infinitely() {
-        let p = request(json!({"arch": "b-isg"})).problem().expect("valid");
-        let h = p.vehicle.hybrid.as_ref().expect("a hybrid");
-        let mut e = evaluate(
-            &p,
-            DesignPoint {
-                rated_torque_nm: h.traction_machine.rated_torque_nm,
-                rated_speed_rpm: h.traction_machine.rated_speed_rpm,
-            },
-        )
-        .expect("evaluates");
-        let violation = |constraint: &str, limit: f64| sim_core::optimize::Violation {
-            constraint: constraint.into(),
-            value: f64::NAN,
-            limit,
-        };
-        e.violations = vec![
-            violation("t_80_129_kph_s", 10.4),
-            violation("top_speed_kph", 178.0),
-        ];
-        let e = never_reached_is_infinite(&p, e);
-        assert_eq!(e.violations[0].value, f64::INFINITY);
-        assert_eq!(e.violations[1].value, f64::NEG_INFINITY);
     }
 
     #[test]

@@ -291,9 +291,13 @@ fn optimize_all_is_an_array_of_the_five_hybrids() {
             "two-mode-evt"
         ]
     );
-    // Not a terminal: one progress line per architecture, no redrawn bar.
+    // Not a terminal: one progress line per architecture and the total, no redrawn bar.
     let stderr = String::from_utf8_lossy(&out.stderr);
-    assert_eq!(stderr.lines().count(), 5, "{stderr}");
+    assert_eq!(stderr.lines().count(), 6, "{stderr}");
+    assert!(
+        stderr.contains("5 architectures, 25 simulations in"),
+        "{stderr}"
+    );
     assert!(!stderr.contains('\r'), "{stderr}");
 }
 

@@ -404,6 +404,8 @@ async fn a_small_job_runs_to_done_with_its_result_and_surface() {
     assert_eq!(result["simulations"], 5);
     assert!(result["elapsed_s"].is_number());
     assert_eq!(result["surface"].as_array().map(Vec::len), Some(4));
+    assert_eq!(result["grid"], json!([2, 2]));
+    assert!(result["pareto"].is_array() && result["refine_path"].is_array());
     assert_eq!(result["problem"]["grid"], json!([2, 2]));
 
     // The listing shows it with the optimum's summary.
