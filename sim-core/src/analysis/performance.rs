@@ -236,6 +236,9 @@ fn launch(veh: &Conventional) -> Launch {
 
 /// Step length of the hybrids' full-pedal runs, s.
 const HYBRID_DT_S: f64 = 0.05;
+/// Acceleration demanded in the full-pedal evaluations, m/s²: above the front tires' limit
+/// (about 4.2 m/s² at μ 0.85), so the powertrain's own limit is what the search finds.
+const FULL_DEMAND_MPS2: f64 = 8.0;
 /// A step so long that inertia and start energies vanish: steady-state evaluations.
 const STEADY_DT_S: f64 = 1.0e6;
 
@@ -253,7 +256,7 @@ fn hybrid_force(
         time_s: 0.0,
         dt_s: dt,
         speed_mps: v,
-        accel_mps2: 30.0,
+        accel_mps2: FULL_DEMAND_MPS2,
         grade,
         cold_start: false,
         engine_torque_fraction: fraction,
