@@ -120,6 +120,11 @@ pub struct SizingProblem {
     pub sim_method: Method,
     /// Largest number of Nelder-Mead iterations.
     pub refine_iterations: u64,
+    /// SOC at which the performance constraints are evaluated (`None`: the document's
+    /// `hybrid.control.performance_soc`). The default is the strategy's target SOC (0.60): a
+    /// motor can only change the acceleration if the battery may drive it. (Table 1's figures
+    /// are rated at the SOC floor, the sustained worst case.)
+    pub performance_soc: Option<f64>,
 }
 
 /// Largest grid accepted (points per axis).
@@ -147,6 +152,7 @@ impl SizingProblem {
             method: SearchMethod::GridRefine,
             sim_method: Method::Kinematic,
             refine_iterations: 25,
+            performance_soc: Some(h.control.soc_target),
             vehicle,
         })
     }
@@ -208,6 +214,9 @@ impl SizingProblem {
         })?;
         h.traction_machine.rated_torque_nm = d.rated_torque_nm;
         h.traction_machine.rated_speed_rpm = d.rated_speed_rpm;
+        if let Some(soc) = self.performance_soc {
+            h.control.performance_soc = soc;
+        }
         let new_kw = rated_power_kw(&doc);
         doc.mass_kg += self.mass_kg_per_kw * (new_kw - base_kw);
         doc.validate()?;
