@@ -236,6 +236,8 @@ fn launch(veh: &Conventional) -> Launch {
 
 /// Step length of the hybrids' full-pedal runs, s.
 const HYBRID_DT_S: f64 = 0.05;
+/// Speed spacing of the sampled full-load force after torque build-up, m/s.
+const NODE_MPS: f64 = 1.0;
 /// Acceleration demanded in the full-pedal evaluations, m/s²: above the front tires' limit
 /// (about 4.2 m/s² at μ 0.85), so the powertrain's own limit is what the search finds.
 const FULL_DEMAND_MPS2: f64 = 8.0;
@@ -282,21 +284,38 @@ fn hybrid_performance(h: &Hybrid, arch: ArchId) -> PerformanceReport {
     let (mut peak, mut t_peak) = (0.0, 0.0);
     let marks = [48.0, 96.0, 80.5, 128.7].map(kph_to_mps);
     let mut times = [f64::NAN; 4];
-    while t < 60.0 && times.iter().any(|x| x.is_nan()) {
-        let frac = if tau > 0.0 {
-            1.0 - (-(t + HYBRID_DT_S) / tau).exp()
-        } else {
-            1.0
-        };
-        // Quasi-static: the best force the strategy's candidates deliver at this speed, engine
-        // warm and running, battery at SOC 0.60 (a 10 s run moves it by a few per cent).
+    // Once the engine torque has built up (3τ: 95 %; 5τ: 99.3 %), the deliverable force depends on
+    // speed alone: sample it every NODE_MPS and interpolate, instead of searching every step.
+    let built_up = 5.0 * tau;
+    let mut nodes: Vec<Option<f64>> = Vec::new();
+    let force_at = |v: f64, frac: f64| -> f64 {
         let mut s = PowertrainState {
             engine_speed: h.base.engine.idle_speed,
             engine_on: true,
             soc: st.soc,
         };
-        let f = hybrid_force(h, &mut s, v.max(0.05), 0.0, frac, STEADY_DT_S)
-            .min(c.traction_limit_n(a_prev, 0.0));
+        hybrid_force(h, &mut s, v.max(0.05), 0.0, frac, STEADY_DT_S)
+    };
+    while t < 60.0 && times.iter().any(|x| x.is_nan()) {
+        let f_power = if t < built_up {
+            let frac = if tau > 0.0 {
+                1.0 - (-(t + HYBRID_DT_S) / tau).exp()
+            } else {
+                1.0
+            };
+            force_at(v, frac)
+        } else {
+            let k = (v / NODE_MPS) as usize;
+            let mut node = |i: usize| -> f64 {
+                if nodes.len() <= i {
+                    nodes.resize(i + 1, None);
+                }
+                *nodes[i].get_or_insert_with(|| force_at(i as f64 * NODE_MPS, 1.0))
+            };
+            let (f0, f1) = (node(k), node(k + 1));
+            f0 + (f1 - f0) * (v / NODE_MPS - k as f64)
+        };
+        let f = f_power.min(c.traction_limit_n(a_prev, 0.0));
         let a = (f - c.road_load(v, 0.0).total_n()) / m_eq;
         let v_before = v;
         v = (v + a * HYBRID_DT_S).max(0.0);

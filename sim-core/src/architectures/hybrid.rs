@@ -43,9 +43,7 @@ const ENGINE_LEVELS: usize = 10;
 const REGEN_SHARES: [f64; 4] = [1.0, 0.7, 0.4, 0.0];
 /// Engine speeds tried by the EVTs, rpm ("the lowest possible speed", with higher ones for
 /// more power).
-const EVT_ENGINE_SPEEDS_RPM: [f64; 8] = [
-    1000.0, 1300.0, 1700.0, 2200.0, 2800.0, 3500.0, 4300.0, 5200.0,
-];
+const EVT_ENGINE_SPEEDS_RPM: [f64; 6] = [1000.0, 1400.0, 2000.0, 2800.0, 3900.0, 5200.0];
 /// Machine torque splits tried for the mild hybrids, as fractions of the envelope.
 const SPLITS: [f64; 9] = [-1.0, -0.6, -0.3, -0.1, 0.0, 0.1, 0.3, 0.6, 1.0];
 
