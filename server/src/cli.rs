@@ -3,7 +3,9 @@
 use crate::api::compare_table;
 use crate::error::ApiError;
 use crate::jobs::JobsConfig;
-use crate::optimize::{evaluation_pool, optimize, OptimizeReport, OptimizeRequest};
+use crate::optimize::{
+    evaluation_pool, optimize, planned_evaluations, OptimizeReport, OptimizeRequest,
+};
 use crate::{app, table, AppState};
 use clap::{Args, Parser, Subcommand};
 use serde::de::DeserializeOwned;
@@ -417,13 +419,17 @@ struct ProgressLine {
 }
 
 impl ProgressLine {
-    fn new(archs: &[ArchId]) -> ProgressLine {
+    /// One run per `(architecture, planned evaluations)`.
+    fn new(runs: &[(ArchId, usize)]) -> ProgressLine {
         let now = Instant::now();
         ProgressLine {
             tty: std::io::stderr().is_terminal(),
             started: now,
             last_draw: now - Duration::from_secs(1),
-            runs: archs.iter().map(|a| (*a, 0, 0, false)).collect(),
+            runs: runs
+                .iter()
+                .map(|(a, total)| (*a, 0, *total, false))
+                .collect(),
         }
     }
 
@@ -462,6 +468,8 @@ impl ProgressLine {
     }
 
     fn finished(&mut self, run: usize, report: &OptimizeReport) {
+        // The refinement may stop before its budget: a finished run is complete.
+        self.runs[run].2 = self.runs[run].1;
         self.runs[run].3 = true;
         if self.tty {
             self.draw();
@@ -511,12 +519,13 @@ fn run_optimize(args: &OptimizeArgs) -> Result<(), CliError> {
         })
         .collect();
     // Every problem is checked before any runs, so a bad flag fails at once.
-    for request in &requests {
-        request.problem()?;
+    let mut planned = Vec::with_capacity(requests.len());
+    for (arch, request) in archs.iter().zip(&requests) {
+        planned.push((*arch, planned_evaluations(&request.problem()?)));
     }
     let pool = evaluation_pool(args.threads).map_err(CliError::Usage)?;
     let started = Instant::now();
-    let progress = Mutex::new(ProgressLine::new(&archs));
+    let progress = Mutex::new(ProgressLine::new(&planned));
     let lock = || progress.lock().unwrap_or_else(|p| p.into_inner());
     // Every run at once, all feeding the one pool: while one refines (one design after
     // another), the others' grids keep the remaining cores busy, so the cores stay full until

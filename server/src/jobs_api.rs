@@ -71,6 +71,7 @@ pub async fn submit(
 /// Query of `GET /optimize`.
 #[derive(Debug, Deserialize, IntoParams)]
 #[serde(deny_unknown_fields)]
+#[into_params(parameter_in = Query)]
 pub struct ListQuery {
     /// Most jobs to list, newest first (default 100, at most 1000).
     pub limit: Option<usize>,

@@ -89,6 +89,8 @@ details summary { cursor: pointer; }
 <div id="schemas"></div>
 <script>
 const esc = s => String(s ?? "").replace(/[&<>"]/g, c => ({"&":"&amp;","<":"&lt;",">":"&gt;","\"":"&quot;"})[c]);
+// Descriptions are Markdown-ish: show `code` spans as code, after escaping.
+const md = s => esc(s).replace(/`([^`]+)`/g, "<code>$1</code>");
 const ref = r => r && r.$ref ? `<a href="#schema-${esc(r.$ref.split("/").pop())}">${esc(r.$ref.split("/").pop())}</a>` : "";
 function typeOf(s) {
   if (!s) return "";
@@ -99,16 +101,16 @@ function typeOf(s) {
   return esc(Array.isArray(s.type) ? s.type.join(" | ") : (s.type || "object"));
 }
 fetch("/api/openapi.json").then(r => r.json()).then(doc => {
-  document.getElementById("description").textContent = doc.info.description || "";
+  document.getElementById("description").innerHTML = md(doc.info.description || "");
   let html = "";
   for (const [path, item] of Object.entries(doc.paths)) {
     for (const [method, op] of Object.entries(item)) {
       html += `<div class="op"><div><span class="method ${method}">${method}</span> <code>${esc(path)}</code></div>`;
-      html += `<p>${esc(op.description || op.summary || "")}</p>`;
+      html += `<p>${md(op.description || op.summary || "")}</p>`;
       if (op.parameters && op.parameters.length) {
         html += "<table><tr><th>parameter</th><th>in</th><th>type</th><th></th></tr>";
         for (const p of op.parameters)
-          html += `<tr><td><code>${esc(p.name)}</code></td><td>${esc(p.in)}</td><td>${typeOf(p.schema)}</td><td>${esc(p.description)}</td></tr>`;
+          html += `<tr><td><code>${esc(p.name)}</code></td><td>${esc(p.in)}</td><td>${typeOf(p.schema)}</td><td>${md(p.description)}</td></tr>`;
         html += "</table>";
       }
       if (op.requestBody) {
@@ -118,7 +120,7 @@ fetch("/api/openapi.json").then(r => r.json()).then(doc => {
       html += "<table><tr><th>status</th><th>body</th><th></th></tr>";
       for (const [code, res] of Object.entries(op.responses || {})) {
         const c = Object.values(res.content || {})[0] || {};
-        html += `<tr><td>${esc(code)}</td><td>${typeOf(c.schema)}</td><td>${esc(res.description)}</td></tr>`;
+        html += `<tr><td>${esc(code)}</td><td>${typeOf(c.schema)}</td><td>${md(res.description)}</td></tr>`;
       }
       html += "</table></div>";
     }
@@ -126,11 +128,11 @@ fetch("/api/openapi.json").then(r => r.json()).then(doc => {
   document.getElementById("ops").innerHTML = html;
   let schemas = "";
   for (const [name, s] of Object.entries((doc.components || {}).schemas || {})) {
-    schemas += `<details id="schema-${esc(name)}"><summary><code>${esc(name)}</code> ${esc(s.description || "")}</summary>`;
+    schemas += `<details id="schema-${esc(name)}"><summary><code>${esc(name)}</code> ${md(s.description || "")}</summary>`;
     if (s.properties) {
       schemas += "<table>";
       for (const [k, v] of Object.entries(s.properties))
-        schemas += `<tr><td><code>${esc(k)}</code>${(s.required || []).includes(k) ? " *" : ""}</td><td>${typeOf(v)}</td><td>${esc(v.description)}</td></tr>`;
+        schemas += `<tr><td><code>${esc(k)}</code>${(s.required || []).includes(k) ? " *" : ""}</td><td>${typeOf(v)}</td><td>${md(v.description)}</td></tr>`;
       schemas += "</table>";
     } else {
       schemas += `<pre>${esc(JSON.stringify(s, null, 2))}</pre>`;
@@ -161,6 +163,10 @@ mod tests {
             assert!(paths.contains_key(path), "{path} missing");
         }
         assert!(doc["paths"]["/optimize/{id}"]["delete"].is_object());
+        assert_eq!(
+            doc["paths"]["/optimize"]["get"]["parameters"][0]["in"],
+            "query"
+        );
         let request = &doc["components"]["schemas"]["OptimizeRequest"];
         assert!(request["properties"]["grid"].is_object(), "{request}");
         assert_eq!(request["required"], serde_json::json!(["arch"]));
