@@ -1,111 +1,188 @@
 //! The Leptos components: they bind [`crate::view_model`] and hold no logic of their own.
+//!
+//! One page with three sections (Explore, Compare, Size); the whole configuration lives in one
+//! signal mirrored into the address bar, so any state is a link.
 
-use crate::view_model::{self, EconomyRow, EconomyView};
+mod compare;
+mod explore;
+mod size;
+
+use crate::browser;
+use crate::view_model::compare::Pinned;
+use crate::view_model::params::Param;
+use crate::view_model::size::Pick;
+use crate::view_model::state::{Config, Tab};
+use crate::view_model::units::Units;
 use leptos::prelude::*;
-use sim_core::ArchId;
+use sim_core::{ArchId, Cycle};
+use std::sync::Arc;
+
+/// State shared by the sections (all signals, so it is `Copy`).
+#[derive(Clone, Copy)]
+pub struct Ctx {
+    /// The configuration (mirrored into the URL).
+    pub config: RwSignal<Config>,
+    /// Bumped when the configuration changes other than by typing in an input, so the inputs
+    /// re-read their values.
+    pub epoch: RwSignal<u32>,
+    /// A dropped drive cycle.
+    pub custom: RwSignal<Option<Arc<Cycle>>>,
+    /// A design pinned for comparison.
+    pub pinned: RwSignal<Option<Pinned>>,
+}
+
+impl Ctx {
+    /// Changes the configuration from outside the inputs.
+    pub fn reconfigure(&self, f: impl FnOnce(&mut Config)) {
+        self.config.update(f);
+        self.epoch.update(|e| *e += 1);
+    }
+
+    /// Loads a design (from the sizing results or a table) into Explore.
+    pub fn load_design(&self, arch: ArchId, pick: Option<Pick>) {
+        self.reconfigure(|c| {
+            c.set_arch(arch);
+            if let Some(p) = pick {
+                c.set_param(Param::MotorTorque, p.rated_torque_nm);
+                c.set_param(Param::MotorSpeed, p.rated_speed_rpm);
+                if p.mass_kg.is_finite() && p.mass_kg > 0.0 {
+                    c.set_param(Param::Mass, p.mass_kg);
+                }
+            }
+            c.tab = Tab::Explore;
+        });
+        window().scroll_to_with_x_and_y(0.0, 0.0);
+    }
+}
 
 /// The whole page.
 #[component]
 pub fn App() -> impl IntoView {
-    let (arch, set_arch) = signal(ArchId::Conventional);
-    // (result, milliseconds it took in this browser)
-    let result = Memo::new(move |_| {
-        let started = js_sys::Date::now();
-        let economy = view_model::economy(arch.get());
-        (economy, js_sys::Date::now() - started)
+    let ctx = Ctx {
+        config: RwSignal::new(Config::from_query(&browser::query())),
+        epoch: RwSignal::new(0),
+        custom: RwSignal::new(None),
+        pinned: RwSignal::new(None),
+    };
+    // The address bar follows the configuration.
+    Effect::new(move |_| {
+        let q = ctx.config.with(Config::to_query);
+        browser::replace_query(&q);
     });
-    let on_change = move |ev| {
-        if let Ok(picked) = ArchId::parse(&event_target_value(&ev)) {
-            set_arch.set(picked);
-        }
+    let tab = Memo::new(move |_| ctx.config.with(|c| c.tab));
+    let copied = RwSignal::new(false);
+    let share = move |_| {
+        let link = format!(
+            "{}{}",
+            browser::base_url(),
+            ctx.config.with(Config::to_query)
+        );
+        browser::copy_text(&link);
+        copied.set(true);
+        set_timeout(
+            move || copied.set(false),
+            std::time::Duration::from_millis(1800),
+        );
     };
     view! {
-        <main class="page">
-            <header>
-                <h1>"hevlab"</h1>
-                <p class="tagline">"Hybrid-electric powertrain design, simulated in your browser"</p>
-            </header>
-            <section class="card">
-                <div class="field">
-                    <label for="arch">"Architecture"</label>
-                    <select id="arch" data-testid="arch" on:change=on_change>
-                        {view_model::arch_options()
-                            .into_iter()
-                            .map(|o| {
-                                let selected = o.id == arch.get_untracked().as_str();
-                                view! {
-                                    <option value=o.id disabled=!o.enabled selected=selected>
-                                        {o.label}
-                                    </option>
-                                }
-                            })
-                            .collect_view()}
-                    </select>
-                </div>
-                {move || {
-                    let (economy, took_ms) = result.get();
-                    match economy {
-                        Ok(view) => view! { <Economy view=view took_ms=took_ms /> }.into_any(),
-                        Err(message) => {
-                            view! {
-                                <p class="error" data-testid="error">
-                                    "Cannot compute: " {message}
-                                </p>
-                            }
-                                .into_any()
+        <header class="topbar">
+            <div class="brand">
+                <span class="logo" aria-hidden="true">"◐"</span>
+                <span class="name">"hevlab"</span>
+                <span class="tagline">"hybrid powertrains, simulated in your browser"</span>
+            </div>
+            <nav class="tabs" role="tablist" aria-label="Sections">
+                {Tab::ALL
+                    .into_iter()
+                    .map(|t| {
+                        view! {
+                            <button
+                                role="tab"
+                                class="tab"
+                                class:active=move || tab.get() == t
+                                aria-selected=move || if tab.get() == t { "true" } else { "false" }
+                                data-testid=format!("tab-{}", t.as_str())
+                                on:click=move |_| ctx.config.update(|c| c.tab = t)
+                            >
+                                {t.label()}
+                            </button>
                         }
-                    }
-                }}
+                    })
+                    .collect_view()}
+            </nav>
+            <div class="tools">
+                <label class="units">
+                    <span class="sr-only">"Units"</span>
+                    <select
+                        data-testid="units"
+                        aria-label="Units"
+                        on:change=move |ev| {
+                            let u = Units::parse(&event_target_value(&ev));
+                            ctx.reconfigure(|c| c.units = u);
+                        }
+                    >
+                        <option value="metric" selected=move || ctx.config.with(|c| c.units == Units::Metric)>
+                            "Metric"
+                        </option>
+                        <option value="us" selected=move || ctx.config.with(|c| c.units == Units::Us)>
+                            "US"
+                        </option>
+                    </select>
+                </label>
+                <button class="button primary" data-testid="share" on:click=share>
+                    {move || if copied.get() { "Link copied" } else { "Copy link" }}
+                </button>
+            </div>
+        </header>
+        <main class="page">
+            <section hidden=move || tab.get() != Tab::Explore aria-label="Explore">
+                <explore::Explore ctx=ctx />
             </section>
-            <footer>
-                "EPA fuel economy, kinematic method, US gallons. Adjusted: urban x0.9, highway x0.78; "
-                "composite: 55/45 harmonic mean. Reference: Liao et al., conventional baseline."
-            </footer>
+            <section hidden=move || tab.get() != Tab::Compare aria-label="Compare">
+                <compare::Compare ctx=ctx active=Signal::derive(move || tab.get() == Tab::Compare) />
+            </section>
+            <section hidden=move || tab.get() != Tab::Size aria-label="Size the motor">
+                <size::Size ctx=ctx active=Signal::derive(move || tab.get() == Tab::Size) />
+            </section>
         </main>
+        <footer class="footer">
+            "hevlab · after Liao et al., "
+            <em>"Traction Motor Sizing for Optimal Fuel Economy in Propulsion Hybridization"</em>
+            ". Physics by sim-core, the same Rust code in the browser (WebAssembly) and on the server."
+        </footer>
     }
 }
 
-/// The fuel-economy table of one vehicle.
+/// An SVG string as a figure, with an export button.
 #[component]
-fn Economy(view: EconomyView, took_ms: f64) -> impl IntoView {
+pub fn Figure(
+    /// Title for the export button's label.
+    title: &'static str,
+    /// File name stem of the export.
+    file: String,
+    /// The SVG.
+    svg: Arc<String>,
+    /// Plain-words explanation under it.
+    #[prop(optional)]
+    explain: &'static str,
+    /// `data-testid`.
+    #[prop(optional)]
+    testid: &'static str,
+) -> impl IntoView {
+    let for_export = svg.clone();
     view! {
-        <h2 data-testid="vehicle-name">{view.vehicle_name}</h2>
-        <table class="economy" data-testid="economy">
-            <thead>
-                <tr>
-                    <th>"Test"</th>
-                    <th>"Fuel economy"</th>
-                    <th>"Unadjusted"</th>
-                    <th>"Consumption"</th>
-                    <th>"Paper"</th>
-                </tr>
-            </thead>
-            <tbody>{view.rows.into_iter().map(row).collect_view()}</tbody>
-        </table>
-        <p class="note" data-testid="timing">
-            {format!("Computed by sim-core (WebAssembly) in this browser in {}.", view_model::duration_text(took_ms))}
-        </p>
-    }
-}
-
-fn row(r: EconomyRow) -> impl IntoView {
-    let with_unit = |value: Option<String>, unit: &'static str| match value {
-        Some(v) => format!("{v} {unit}"),
-        None => "-".to_string(),
-    };
-    view! {
-        <tr data-testid=format!("row-{}", r.key)>
-            <th scope="row">{r.label}</th>
-            <td class="num">
-                <span data-testid=format!("{}-mpg", r.key)>{r.mpg}</span>
-                " mpg"
-            </td>
-            <td class="num">{with_unit(r.mpg_unadjusted, "mpg")}</td>
-            <td class="num">
-                <span data-testid=format!("{}-l-per-100km", r.key)>{r.l_per_100km}</span>
-                " L/100 km"
-            </td>
-            <td class="num">{with_unit(r.paper_mpg, "mpg")}</td>
-        </tr>
+        <figure class="figure" data-testid=testid>
+            <div class="svg" inner_html=svg.to_string()></div>
+            <figcaption>
+                <span>{explain}</span>
+                <button
+                    class="link"
+                    aria-label=format!("Download {title} as SVG")
+                    on:click=move |_| browser::download(&format!("{file}.svg"), "image/svg+xml", &for_export)
+                >
+                    "SVG ↓"
+                </button>
+            </figcaption>
+        </figure>
     }
 }

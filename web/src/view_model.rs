@@ -1,11 +1,26 @@
 //! What the page shows, as plain data computed from `sim-core`, with no UI types, so it is
 //! unit-tested natively and the components only bind it.
+//!
+//! - [`state`]: the whole configuration and its URL; [`params`]: the editable parameters.
+//! - [`figures`]: fuel economy, performance and run figures; [`plots`] and [`svg`]: the plots;
+//!   [`diagram`]: the powertrain and lever diagrams; [`explain`]: the plain-words texts.
+//! - [`compare`]: the paper's Table 1 and pinned designs; [`size`]: the sizing jobs.
 
-use sim_core::analysis::fuel_economy::{Composite, CycleEconomy};
-use sim_core::analysis::{fuel_economy, FuelEconomyReport};
-use sim_core::presets::preset;
-use sim_core::sim::Method;
-use sim_core::{ArchId, VehicleDoc};
+pub mod compare;
+pub mod diagram;
+pub mod explain;
+pub mod figures;
+pub mod params;
+pub mod plots;
+pub mod size;
+pub mod state;
+pub mod svg;
+pub mod units;
+
+use params::Param;
+use sim_core::sim::{simulate, Method, RunResult, SimOptions};
+use sim_core::{ArchId, Cycle, SimError, VehicleDoc};
+use state::{Config, CUSTOM_CYCLE};
 
 /// One entry of the architecture picker.
 #[derive(Debug, Clone, PartialEq)]
@@ -13,127 +28,173 @@ pub struct ArchOption {
     /// Id, the `<option>` value.
     pub id: &'static str,
     /// Label shown.
-    pub label: String,
-    /// Whether it can be chosen (only simulated architectures can).
-    pub enabled: bool,
+    pub label: &'static str,
 }
 
-/// The picker's entries: every architecture, the ones not simulated yet disabled.
+/// The picker's entries: all six architectures.
 pub fn arch_options() -> Vec<ArchOption> {
     ArchId::ALL
         .iter()
-        .map(|&arch| {
-            let enabled = arch == ArchId::Conventional;
-            let label = if enabled {
-                arch.name().to_string()
-            } else {
-                format!("{} (coming later)", arch.name())
-            };
-            ArchOption {
-                id: arch.as_str(),
-                label,
-                enabled,
-            }
+        .map(|&arch| ArchOption {
+            id: arch.as_str(),
+            label: arch.name(),
         })
         .collect()
 }
 
-/// One row of the fuel-economy table, numbers already formatted.
+/// One entry of the cycle picker.
 #[derive(Debug, Clone, PartialEq)]
-pub struct EconomyRow {
-    /// Row label, e.g. `Urban (FTP-75)`.
-    pub label: &'static str,
-    /// Key for `data-testid` attributes: `urban`, `highway`, `composite`.
-    pub key: &'static str,
-    /// EPA-adjusted mpg (US gallons).
-    pub mpg: String,
-    /// Unadjusted (raw test) mpg; the composite has none.
-    pub mpg_unadjusted: Option<String>,
-    /// EPA-adjusted fuel consumption, L/100 km.
-    pub l_per_100km: String,
-    /// The paper's adjusted mpg for the conventional vehicle, for comparison.
-    pub paper_mpg: Option<String>,
+pub struct CycleOption {
+    /// Id.
+    pub id: String,
+    /// Label.
+    pub label: String,
 }
 
-/// The fuel-economy result of one architecture, ready to show.
-#[derive(Debug, Clone, PartialEq)]
-pub struct EconomyView {
-    /// Name of the simulated vehicle.
-    pub vehicle_name: String,
-    /// Urban, highway and composite rows, in that order.
-    pub rows: Vec<EconomyRow>,
+/// The built-in cycles, plus the dropped one when there is one.
+pub fn cycle_options(custom: Option<&Cycle>) -> Vec<CycleOption> {
+    let mut v: Vec<CycleOption> = sim_core::cycles::BUILTIN
+        .iter()
+        .map(|c| CycleOption {
+            id: c.id.to_string(),
+            label: c.name.to_string(),
+        })
+        .collect();
+    if let Some(c) = custom {
+        v.push(CycleOption {
+            id: CUSTOM_CYCLE.into(),
+            label: format!("Your cycle: {}", c.name),
+        });
+    }
+    v
 }
 
-/// The paper's adjusted mpg for the conventional vehicle (Liao et al., table of results):
-/// urban, highway, composite.
-const PAPER_CONVENTIONAL_MPG: [f64; 3] = [22.2, 28.2, 24.6];
-
-/// Runs the EPA fuel-economy tests (kinematic method) for `arch`'s preset vehicle. The error is
-/// the message to show in place of the table.
-pub fn economy(arch: ArchId) -> Result<EconomyView, String> {
-    let doc = preset(arch).map_err(|e| e.to_string())?;
-    economy_of(&doc)
+/// Reads a dropped CSV drive cycle; the error says which line is wrong.
+pub fn parse_custom_cycle(text: &str, file_name: &str) -> Result<Cycle, String> {
+    let mut c = sim_core::cycles::parse_csv(text, CUSTOM_CYCLE).map_err(|e| e.to_string())?;
+    c.name = file_name.to_string();
+    Ok(c)
 }
 
-/// Runs the EPA fuel-economy tests (kinematic method) for a vehicle document.
-pub fn economy_of(doc: &VehicleDoc) -> Result<EconomyView, String> {
-    let report = fuel_economy(doc, Method::Kinematic).map_err(|e| e.to_string())?;
-    Ok(economy_view(
-        &doc.name,
-        &report,
-        doc.architecture == ArchId::Conventional,
-    ))
+/// What stops a configuration from running: problems of named inputs, and others.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Problems {
+    /// (parameter, message) for the inputs on the page.
+    pub inputs: Vec<(Param, String)>,
+    /// Everything else.
+    pub other: Vec<String>,
 }
 
-/// Formats a report; `with_paper` adds the paper's figures (known for the conventional only).
-pub fn economy_view(
-    vehicle_name: &str,
-    report: &FuelEconomyReport,
-    with_paper: bool,
-) -> EconomyView {
-    let paper = |i: usize| with_paper.then(|| one_decimal(PAPER_CONVENTIONAL_MPG[i]));
-    let cycle_row = |label, key, c: &CycleEconomy, i| EconomyRow {
-        label,
-        key,
-        mpg: one_decimal(c.mpg),
-        mpg_unadjusted: Some(one_decimal(c.mpg_unadjusted)),
-        l_per_100km: one_decimal(c.l_per_100km),
-        paper_mpg: paper(i),
-    };
-    let composite = |c: &Composite| EconomyRow {
-        label: "Composite (55/45)",
-        key: "composite",
-        mpg: one_decimal(c.mpg),
-        mpg_unadjusted: None,
-        l_per_100km: one_decimal(c.l_per_100km),
-        paper_mpg: paper(2),
-    };
-    EconomyView {
-        vehicle_name: vehicle_name.to_string(),
-        rows: vec![
-            cycle_row("Urban (FTP-75)", "urban", &report.urban, 0),
-            cycle_row("Highway (HWFET)", "highway", &report.highway, 1),
-            composite(&report.composite),
-        ],
+impl Problems {
+    /// No problem at all.
+    pub fn is_empty(&self) -> bool {
+        self.inputs.is_empty() && self.other.is_empty()
+    }
+
+    /// The message for one input, if it has one.
+    pub fn for_param(&self, p: Param) -> Option<&str> {
+        self.inputs
+            .iter()
+            .find(|(q, _)| *q == p)
+            .map(|(_, m)| m.as_str())
     }
 }
 
-/// `x` with one decimal, or `n/a` when it is not a finite number.
-pub fn one_decimal(x: f64) -> String {
-    if x.is_finite() {
-        format!("{x:.1}")
+/// A validation error in words for the box beside its input.
+pub fn error_text(e: &SimError) -> String {
+    match e {
+        SimError::InvalidField { value, allowed, .. } => {
+            format!("{value} is out of range (allowed: {allowed})")
+        }
+        other => other.to_string(),
+    }
+}
+
+/// The vehicle and cycle of a configuration, or what is wrong with them.
+pub fn prepare(config: &Config, custom: Option<&Cycle>) -> Result<(VehicleDoc, Cycle), Problems> {
+    let mut problems = Problems::default();
+    let doc = config.vehicle().map_err(|e| Problems {
+        inputs: vec![],
+        other: vec![e],
+    })?;
+    for e in doc.validation_errors() {
+        let param = e
+            .field()
+            .and_then(|f| Param::ALL.into_iter().find(|p| p.field() == f));
+        match param {
+            Some(p) if problems.for_param(p).is_none() => problems.inputs.push((p, error_text(&e))),
+            Some(_) => {}
+            None => problems.other.push(e.to_string()),
+        }
+    }
+    let cycle = if config.cycle == CUSTOM_CYCLE {
+        custom
+            .cloned()
+            .ok_or_else(|| "drop a CSV file to use your own cycle".to_string())
     } else {
-        "n/a".into()
+        Cycle::builtin(&config.cycle).map_err(|e| e.to_string())
+    };
+    match cycle {
+        Ok(cycle) if problems.is_empty() => Ok((doc, cycle)),
+        Ok(_) => Err(problems),
+        Err(e) => {
+            problems.other.push(e);
+            Err(problems)
+        }
     }
 }
 
-/// A duration for people: `35 ms`, or `under 1 ms`.
-pub fn duration_text(ms: f64) -> String {
-    if ms >= 1.0 {
-        format!("{ms:.0} ms")
-    } else {
-        "under 1 ms".into()
-    }
+/// The single run on the chosen cycle, with its trace.
+pub fn run(doc: &VehicleDoc, cycle: &Cycle, method: Method) -> Result<RunResult, String> {
+    simulate(
+        doc,
+        cycle,
+        &SimOptions {
+            method,
+            record_trace: true,
+            ..Default::default()
+        },
+    )
+    .map_err(|e| e.to_string())
+}
+
+/// Rated power of the configuration's traction machine, kW (as it follows torque and speed).
+pub fn rated_power_text(doc: &VehicleDoc) -> Option<String> {
+    doc.hybrid.as_ref().map(|_| {
+        format!(
+            "{} kW",
+            units::fixed(sim_core::optimize::rated_power_kw(doc), 1)
+        )
+    })
+}
+
+/// The current result as JSON: the configuration, the run summary and, when computed, the EPA
+/// figures and performance.
+pub fn result_json(
+    config: &Config,
+    doc: &VehicleDoc,
+    run: &RunResult,
+    economy: Option<&figures::Economy>,
+    performance: Option<&sim_core::analysis::PerformanceReport>,
+) -> String {
+    let economy = economy.map(|e| {
+        serde_json::json!({
+            "urban_mpg": e.urban_mpg,
+            "urban_mpg_unadjusted": e.urban_mpg_unadjusted,
+            "urban_mpg_charge_sustaining": e.urban_mpg_cs,
+            "highway_mpg": e.highway_mpg,
+            "highway_mpg_unadjusted": e.highway_mpg_unadjusted,
+            "composite_mpg": e.composite_mpg,
+        })
+    });
+    let value = serde_json::json!({
+        "link": config.to_query(),
+        "vehicle": doc,
+        "run": run.summary,
+        "fuel_economy": economy,
+        "performance": performance,
+    });
+    serde_json::to_string_pretty(&value).unwrap_or_default()
 }
 
 #[cfg(test)]
@@ -141,54 +202,50 @@ mod tests {
     use super::*;
 
     #[test]
-    fn only_conventional_can_be_picked() {
+    fn all_six_architectures_can_be_picked() {
         let options = arch_options();
-        assert_eq!(options.len(), ArchId::ALL.len());
-        assert_eq!(
-            options
-                .iter()
-                .filter(|o| o.enabled)
-                .map(|o| o.id)
-                .collect::<Vec<_>>(),
-            ["conventional"]
-        );
+        assert_eq!(options.len(), 6);
+        assert!(options.iter().any(|o| o.id == "one-mode-evt"));
     }
 
     #[test]
-    fn conventional_economy_is_plausible_and_formatted() {
-        let view = economy(ArchId::Conventional).expect("the conventional vehicle simulates");
-        let keys: Vec<_> = view.rows.iter().map(|r| r.key).collect();
-        assert_eq!(keys, ["urban", "highway", "composite"]);
-        for row in &view.rows {
-            let mpg: f64 = row.mpg.parse().expect("mpg is a number");
-            assert!((10.0..60.0).contains(&mpg), "{}: {mpg} mpg", row.label);
-            assert_eq!(
-                row.mpg.split('.').nth(1).map(str::len),
-                Some(1),
-                "{}",
-                row.mpg
-            );
-        }
-        assert_eq!(view.rows[0].paper_mpg.as_deref(), Some("22.2"));
+    fn every_built_in_cycle_is_offered_and_a_dropped_one_joins_them() {
+        assert_eq!(cycle_options(None).len(), sim_core::cycles::BUILTIN.len());
+        let c = parse_custom_cycle("time_s,speed_kph\n0,0\n1,10\n2,0\n", "mine.csv")
+            .expect("valid CSV");
+        let opts = cycle_options(Some(&c));
+        assert_eq!(opts.last().map(|o| o.id.as_str()), Some(CUSTOM_CYCLE));
+        let err = parse_custom_cycle("time_s,speed_kph\n0,0\n0,5\n", "bad.csv")
+            .expect_err("time must increase");
+        assert!(err.contains("line 3"), "{err}");
     }
 
     #[test]
-    fn an_invalid_vehicle_gives_a_message_not_a_panic() {
-        let mut doc = preset(ArchId::Conventional).expect("preset");
-        doc.mass_kg = -1.0;
-        let message = economy_of(&doc).expect_err("invalid mass");
-        assert!(message.contains("mass_kg"), "{message}");
+    fn an_out_of_range_input_is_reported_beside_it() {
+        let mut c = Config::default();
+        c.set_arch(ArchId::OneModeEvt);
+        c.set_param(Param::MotorTorque, 0.0);
+        let problems = prepare(&c, None).expect_err("torque 0 is invalid");
+        let msg = problems
+            .for_param(Param::MotorTorque)
+            .expect("beside the torque");
+        assert!(msg.contains("1..=1000"), "{msg}");
+        c.set_param(Param::MotorTorque, 150.0);
+        let (doc, cycle) = prepare(&c, None).expect("valid");
+        let r = run(&doc, &cycle, Method::Kinematic).expect("runs");
+        assert!(r.trace.is_some());
+        assert!(rated_power_text(&doc).expect("hybrid").ends_with(" kW"));
+        let json = result_json(&c, &doc, &r, None, None);
+        assert!(json.contains("\"motor-torque=150\"") || json.contains("motor-torque=150"));
     }
 
     #[test]
-    fn non_finite_numbers_show_as_not_available() {
-        assert_eq!(one_decimal(f64::NAN), "n/a");
-        assert_eq!(one_decimal(24.64), "24.6");
-    }
-
-    #[test]
-    fn durations_read_naturally() {
-        assert_eq!(duration_text(35.4), "35 ms");
-        assert_eq!(duration_text(0.0), "under 1 ms");
+    fn the_custom_cycle_needs_a_file() {
+        let c = Config {
+            cycle: CUSTOM_CYCLE.into(),
+            ..Config::default()
+        };
+        let problems = prepare(&c, None).expect_err("no file");
+        assert!(problems.other[0].contains("CSV"));
     }
 }

@@ -1,0 +1,1015 @@
+//! Explore: one design simulated in the browser, re-run on every input.
+
+use super::{Ctx, Figure};
+use crate::browser;
+use crate::view_model::compare::{label_of, pin_lines, Pinned, Snapshot};
+use crate::view_model::diagram::{flows_at, lever_svg, levers, powertrain};
+use crate::view_model::figures::{
+    economy_rows, highway_economy, performance_rows, run_view, urban_economy, Economy, RunView,
+};
+use crate::view_model::params::{Group, Param};
+use crate::view_model::plots::{
+    colors, energy_bar, engine_map, machine_map, machine_names, power_plot, readouts, soc_plot,
+    speed_plot, MapPlot, TimePlot,
+};
+use crate::view_model::state::{Config, CUSTOM_CYCLE};
+use crate::view_model::units::{duration_text, input_text, Units};
+use crate::view_model::{self as vm, explain, Problems};
+use leptos::prelude::*;
+use sim_core::analysis::PerformanceReport;
+use sim_core::sim::{Method, RunResult};
+use sim_core::{ArchId, VehicleDoc};
+use std::sync::Arc;
+use std::time::Duration;
+use wasm_bindgen::JsCast;
+
+/// Everything one run produced, ready to bind.
+struct Explored {
+    config: Config,
+    doc: VehicleDoc,
+    run: RunResult,
+    view: RunView,
+    speed: TimePlot,
+    soc: Option<TimePlot>,
+    power: TimePlot,
+    engine: MapPlot,
+    machine: Option<MapPlot>,
+    generator: Option<MapPlot>,
+    energy: Arc<String>,
+    samples: usize,
+}
+
+/// How long the last update took.
+#[derive(Clone, Copy, Default, PartialEq)]
+struct Timing {
+    /// Simulating the cycle, ms.
+    sim_ms: f64,
+    /// Building the plots, ms.
+    plots_ms: f64,
+    /// From the input event to the redrawn page, ms.
+    redraw_ms: Option<f64>,
+}
+
+fn explore(config: &Config, doc: VehicleDoc, run: RunResult, cycle_name: &str) -> Explored {
+    let units = config.units;
+    let trace = run.trace.clone().unwrap_or_default();
+    let hybrid = doc.hybrid.as_ref();
+    let (m_name, g_name) = machine_names(config.arch);
+    let soc = hybrid.map(|h| soc_plot(&trace, (h.control.soc_min, h.control.soc_max)));
+    let machine = hybrid.map(|h| {
+        machine_map(
+            "machine-map",
+            &format!("{m_name} operating points"),
+            &h.traction_machine,
+            &trace.machine_speed_rpm,
+            &trace.machine_torque_nm,
+            colors::MACHINE,
+        )
+    });
+    let generator = hybrid.and_then(|h| {
+        h.generator.as_ref().map(|g| {
+            machine_map(
+                "generator-map",
+                &format!("{} operating points", g_name.unwrap_or("MG1")),
+                g,
+                &trace.generator_speed_rpm,
+                &trace.generator_torque_nm,
+                colors::GENERATOR,
+            )
+        })
+    });
+    Explored {
+        view: run_view(cycle_name, &run.summary, hybrid.is_some(), units),
+        speed: speed_plot(&trace, units),
+        power: power_plot(&trace, config.arch),
+        engine: engine_map(&doc, &trace),
+        energy: Arc::new(energy_bar(&run.summary.energy_audit)),
+        samples: trace.len(),
+        soc,
+        machine,
+        generator,
+        config: config.clone(),
+        doc,
+        run,
+    }
+}
+
+/// The Explore section.
+#[component]
+pub fn Explore(ctx: Ctx) -> impl IntoView {
+    let out: RwSignal<Option<Arc<Explored>>> = RwSignal::new(None);
+    let problems = RwSignal::new(Problems::default());
+    let economy: RwSignal<Option<Economy>> = RwSignal::new(None);
+    let perf: RwSignal<Option<PerformanceReport>> = RwSignal::new(None);
+    let figures_busy = RwSignal::new(true);
+    let timing = RwSignal::new(Timing::default());
+    let cursor = RwSignal::new(0usize);
+    let generation = StoredValue::new(0u64);
+    let input_at: StoredValue<Option<f64>> = StoredValue::new(None);
+
+    // What the run depends on (not the tab, the sizing job, ...).
+    let inputs = Memo::new(move |_| {
+        ctx.config.with(|c| {
+            (
+                c.arch,
+                c.cycle.clone(),
+                c.method,
+                c.overrides.clone(),
+                c.units,
+            )
+        })
+    });
+
+    // The run: synchronous, right after the input; the EPA figures follow in slices.
+    Effect::new(move |_| {
+        let _ = inputs.get();
+        let custom = ctx.custom.get();
+        let t0 = input_at.get_value().unwrap_or_else(browser::now_ms);
+        input_at.set_value(None);
+        let config = ctx.config.get_untracked();
+        let prepared = vm::prepare(&config, custom.as_deref());
+        let (doc, cycle) = match prepared {
+            Ok(x) => x,
+            Err(p) => {
+                problems.set(p);
+                return;
+            }
+        };
+        let t_sim = browser::now_ms();
+        let run = match vm::run(&doc, &cycle, config.method) {
+            Ok(r) => r,
+            Err(e) => {
+                problems.set(Problems {
+                    inputs: vec![],
+                    other: vec![e],
+                });
+                return;
+            }
+        };
+        let t_plots = browser::now_ms();
+        let explored = explore(&config, doc.clone(), run, &cycle.name);
+        let t_done = browser::now_ms();
+        let n = explored.samples;
+        problems.set(Problems::default());
+        out.set(Some(Arc::new(explored)));
+        cursor.update(|c| {
+            if *c >= n || *c == 0 {
+                *c = n / 3;
+            }
+        });
+        timing.set(Timing {
+            sim_ms: t_plots - t_sim,
+            plots_ms: t_done - t_plots,
+            redraw_ms: None,
+        });
+        // Input-to-redraw: after the DOM update (microtasks), the next frame and its paint.
+        request_animation_frame(move || {
+            set_timeout(
+                move || {
+                    let ms = browser::now_ms() - t0;
+                    timing.update(|t| t.redraw_ms = Some(ms));
+                },
+                Duration::ZERO,
+            );
+        });
+        // The EPA figures: urban, highway and performance in separate slices so the page stays
+        // responsive; a newer input abandons them.
+        let gen = generation.get_value() + 1;
+        generation.set_value(gen);
+        figures_busy.set(true);
+        let doc = Arc::new(doc);
+        let method = config.method;
+        let arch = config.arch;
+        let current = move || generation.get_value() == gen;
+        set_timeout(
+            move || {
+                if !current() {
+                    return;
+                }
+                let urban = urban_economy(&doc, method);
+                set_timeout(
+                    move || {
+                        if !current() {
+                            return;
+                        }
+                        let highway = highway_economy(&doc, method);
+                        match (urban, highway) {
+                            (Ok(u), Ok(h)) => economy.set(Some(Economy::new(&u, &h))),
+                            (Err(e), _) | (_, Err(e)) => {
+                                economy.set(None);
+                                problems.update(|p| p.other.push(e));
+                            }
+                        }
+                        set_timeout(
+                            move || {
+                                if !current() {
+                                    return;
+                                }
+                                perf.set(sim_core::analysis::performance(&doc).ok());
+                                figures_busy.set(false);
+                                let _ = arch;
+                            },
+                            Duration::ZERO,
+                        );
+                    },
+                    Duration::ZERO,
+                );
+            },
+            Duration::from_millis(60),
+        );
+    });
+
+    let mark_input = move || input_at.set_value(Some(browser::now_ms()));
+    let arch = Memo::new(move |_| ctx.config.with(|c| c.arch));
+    let units = Memo::new(move |_| ctx.config.with(|c| c.units));
+
+    view! {
+        <div class="explore">
+            <aside class="controls card" aria-label="Design">
+                <Controls ctx=ctx problems=problems mark_input=mark_input />
+            </aside>
+            <div class="results">
+                <div class="arch-note">
+                    <h1 data-testid="vehicle-name">{move || arch.get().name()}</h1>
+                    <p class="explain">{move || explain::architecture(arch.get())}</p>
+                </div>
+                {move || {
+                    let p = problems.get();
+                    (!p.is_empty())
+                        .then(|| {
+                            view! {
+                                <div class="banner error" data-testid="error" role="alert">
+                                    <strong>"Cannot run this design. "</strong>
+                                    {p.other.join("; ")}
+                                    {(!p.inputs.is_empty()).then_some("Fix the highlighted inputs.")}
+                                    {move || out.with(|o| o.is_some()).then_some(" The results shown are for the last valid design.")}
+                                </div>
+                            }
+                        })
+                }}
+                <Economy
+                    ctx=ctx
+                    economy=economy
+                    perf=perf
+                    busy=figures_busy
+                    arch=arch
+                    units=units
+                />
+                <RunSummaryCard out=out timing=timing economy=economy perf=perf ctx=ctx />
+                <Pin ctx=ctx out=out economy=economy perf=perf />
+                {move || out.get().map(|o| view! { <Plots o=o cursor=cursor ctx=ctx /> })}
+            </div>
+        </div>
+    }
+}
+
+/// The design inputs.
+#[component]
+fn Controls(
+    ctx: Ctx,
+    problems: RwSignal<Problems>,
+    mark_input: impl Fn() + Copy + Send + Sync + 'static,
+) -> impl IntoView {
+    let arch = Memo::new(move |_| ctx.config.with(|c| c.arch));
+    let csv_error: RwSignal<Option<String>> = RwSignal::new(None);
+    let on_file = move |file: web_sys::File| {
+        let name = file.name();
+        leptos::task::spawn_local(async move {
+            match browser::read_file(file).await {
+                Ok(text) => match vm::parse_custom_cycle(&text, &name) {
+                    Ok(c) => {
+                        csv_error.set(None);
+                        mark_input();
+                        ctx.custom.set(Some(Arc::new(c)));
+                        ctx.reconfigure(|cfg| cfg.cycle = CUSTOM_CYCLE.into());
+                    }
+                    Err(e) => csv_error.set(Some(e)),
+                },
+                Err(e) => csv_error.set(Some(e)),
+            }
+        });
+    };
+    let dragging = RwSignal::new(false);
+    let group = move |g: Group| {
+        Param::ALL
+            .into_iter()
+            .filter(move |p| p.group() == g)
+            .map(|p| view! { <ParamInput ctx=ctx p=p problems=problems mark_input=mark_input /> })
+            .collect_view()
+    };
+    view! {
+        <div class="field">
+            <label for="arch">"Architecture"</label>
+            <select
+                id="arch"
+                data-testid="arch"
+                on:change=move |ev| {
+                    if let Ok(a) = ArchId::parse(&event_target_value(&ev)) {
+                        mark_input();
+                        ctx.reconfigure(|c| c.set_arch(a));
+                    }
+                }
+            >
+                {vm::arch_options()
+                    .into_iter()
+                    .map(|o| {
+                        view! {
+                            <option value=o.id selected=move || arch.get().as_str() == o.id>
+                                {o.label}
+                            </option>
+                        }
+                    })
+                    .collect_view()}
+            </select>
+        </div>
+        <div class="field">
+            <label for="cycle">"Drive cycle"</label>
+            <select
+                id="cycle"
+                data-testid="cycle"
+                on:change=move |ev| {
+                    let v = event_target_value(&ev);
+                    mark_input();
+                    ctx.reconfigure(|c| c.cycle = v);
+                }
+            >
+                {move || {
+                    let custom = ctx.custom.get();
+                    let current = ctx.config.with(|c| c.cycle.clone());
+                    vm::cycle_options(custom.as_deref())
+                        .into_iter()
+                        .map(|o| {
+                            let selected = o.id == current;
+                            view! {
+                                <option value=o.id.clone() selected=selected>
+                                    {o.label}
+                                </option>
+                            }
+                        })
+                        .collect_view()
+                }}
+            </select>
+            <label
+                class="drop"
+                class:dragging=move || dragging.get()
+                data-testid="csv-drop"
+                on:dragover=move |ev: web_sys::DragEvent| {
+                    ev.prevent_default();
+                    dragging.set(true);
+                }
+                on:dragleave=move |_| dragging.set(false)
+                on:drop=move |ev: web_sys::DragEvent| {
+                    ev.prevent_default();
+                    dragging.set(false);
+                    if let Some(f) = ev.data_transfer().and_then(|d| d.files()).and_then(|f| f.get(0)) {
+                        on_file(f);
+                    }
+                }
+            >
+                <input
+                    type="file"
+                    accept=".csv,text/csv"
+                    class="sr-only"
+                    data-testid="csv-file"
+                    on:change=move |ev| {
+                        let input = ev
+                            .target()
+                            .and_then(|t| t.dyn_into::<web_sys::HtmlInputElement>().ok());
+                        if let Some(f) = input.and_then(|i| i.files()).and_then(|f| f.get(0)) {
+                            on_file(f);
+                        }
+                    }
+                />
+                "Drop a CSV cycle here, or "
+                <span class="linklike">"choose a file"</span>
+                <small>"Columns: time_s, speed_kph (or speed_mps), optional grade_pct"</small>
+            </label>
+            {move || csv_error.get().map(|e| view! { <p class="field-error" role="alert">{e}</p> })}
+        </div>
+        <div class="field inline">
+            <label for="method">"Method"</label>
+            <select
+                id="method"
+                data-testid="method"
+                on:change=move |ev| {
+                    let m: Method = event_target_value(&ev).parse().unwrap_or_default();
+                    mark_input();
+                    ctx.reconfigure(|c| c.method = m);
+                }
+            >
+                <option value="kinematic" selected=move || ctx.config.with(|c| c.method == Method::Kinematic)>
+                    "Kinematic (follows the trace)"
+                </option>
+                <option value="dynamic" selected=move || ctx.config.with(|c| c.method == Method::Dynamic)>
+                    "Dynamic (driver model)"
+                </option>
+            </select>
+        </div>
+        {move || {
+            let hybrid = arch.get() != ArchId::Conventional;
+            if hybrid {
+                view! {
+                    <fieldset>
+                        <legend>{Group::Machine.title()}</legend>
+                        {group(Group::Machine)}
+                        <p class="derived">
+                            "Rated power "
+                            <strong data-testid="rated-power">
+                                {move || {
+                                    ctx.config
+                                        .with(|c| c.vehicle().ok())
+                                        .and_then(|d| vm::rated_power_text(&d))
+                                        .unwrap_or_default()
+                                }}
+                            </strong>
+                            " = torque × rated speed ÷ k"
+                        </p>
+                    </fieldset>
+                    <fieldset>
+                        <legend>{Group::Battery.title()}</legend>
+                        {group(Group::Battery)}
+                    </fieldset>
+                    <fieldset>
+                        <legend>{Group::Vehicle.title()}</legend>
+                        {group(Group::Vehicle)}
+                    </fieldset>
+                    <details class="strategy">
+                        <summary>{Group::Strategy.title()} " (the paper's eq. 4 weights)"</summary>
+                        {group(Group::Strategy)}
+                    </details>
+                }
+                    .into_any()
+            } else {
+                view! {
+                    <fieldset>
+                        <legend>{Group::Vehicle.title()}</legend>
+                        <ParamInput ctx=ctx p=Param::Mass problems=problems mark_input=mark_input />
+                    </fieldset>
+                    <p class="note">"The conventional vehicle has no motor or battery: pick a hybrid to size them."</p>
+                }
+                    .into_any()
+            }
+        }}
+        <div class="actions">
+            <button
+                class="button"
+                data-testid="reset"
+                on:click=move |_| {
+                    mark_input();
+                    ctx.reconfigure(|c| c.overrides.clear());
+                }
+            >
+                "Reset to the paper's design"
+            </button>
+        </div>
+    }
+}
+
+/// One labelled number input bound to a parameter.
+#[component]
+fn ParamInput(
+    ctx: Ctx,
+    p: Param,
+    problems: RwSignal<Problems>,
+    mark_input: impl Fn() + Copy + Send + Sync + 'static,
+) -> impl IntoView {
+    let id = format!("in-{}", p.key());
+    let units = Memo::new(move |_| ctx.config.with(|c| c.units));
+    // The box shows the configuration's value when it changes from outside (architecture,
+    // link, reset, units), and what the user types otherwise.
+    let shown = move || {
+        ctx.epoch.get();
+        let u = units.get();
+        ctx.config
+            .with_untracked(|c| c.param(p))
+            .map(|v| input_text(p.to_shown(v, u), p.decimals()))
+            .unwrap_or_default()
+    };
+    let typed_error: RwSignal<Option<String>> = RwSignal::new(None);
+    let on_input = move |ev| {
+        let text = event_target_value(&ev);
+        match text.trim().parse::<f64>() {
+            Ok(v) if v.is_finite() => {
+                typed_error.set(None);
+                mark_input();
+                let stored = p.from_shown(v, units.get_untracked());
+                ctx.config.update(|c| c.set_param(p, stored));
+            }
+            _ if text.trim().is_empty() => typed_error.set(Some("enter a number".into())),
+            _ => typed_error.set(Some(format!("`{text}` is not a number"))),
+        }
+    };
+    let error = move || {
+        typed_error
+            .get()
+            .or_else(|| problems.with(|pr| pr.for_param(p).map(str::to_string)))
+    };
+    let error_id = format!("err-{}", p.key());
+    let described = error_id.clone();
+    let for_id = id.clone();
+    view! {
+        <div class="param" class:invalid=move || error().is_some()>
+            <label for=for_id>{p.label()}</label>
+            <div class="input-unit">
+                <input
+                    id=id
+                    type="number"
+                    inputmode="decimal"
+                    step=move || p.step(units.get()).to_string()
+                    data-testid=p.key()
+                    prop:value=shown
+                    aria-describedby=described
+                    aria-invalid=move || if error().is_some() { "true" } else { "false" }
+                    on:input=on_input
+                />
+                <span class="unit">{move || p.unit(units.get())}</span>
+            </div>
+            <small class="hint">{p.hint()}</small>
+            <p class="field-error" id=error_id data-testid=format!("{}-error", p.key())>
+                {error}
+            </p>
+        </div>
+    }
+}
+
+/// The EPA fuel-economy and performance tables.
+#[component]
+fn Economy(
+    ctx: Ctx,
+    economy: RwSignal<Option<Economy>>,
+    perf: RwSignal<Option<PerformanceReport>>,
+    busy: RwSignal<bool>,
+    arch: Memo<ArchId>,
+    units: Memo<Units>,
+) -> impl IntoView {
+    let _ = ctx;
+    view! {
+        <div class="cards">
+            <div class="card economy" data-testid="economy" data-state=move || if busy.get() { "computing" } else { "ready" }>
+                <div class="card-head">
+                    <h2>"Fuel economy (EPA)"</h2>
+                    {move || busy.get().then(|| view! { <span class="spinner" aria-label="computing"></span> })}
+                </div>
+                {move || match economy.get() {
+                    None => view! { <p class="muted">"Computing the EPA urban and highway tests…"</p> }.into_any(),
+                    Some(e) => {
+                        let rows = economy_rows(arch.get(), &e);
+                        view! {
+                            <div class="kpis">
+                                {rows
+                                    .iter()
+                                    .map(|r| {
+                                        let (primary, secondary) = match units.get() {
+                                            Units::Us => (r.mpg.to_string(), format!("{} L/100 km", r.l_per_100km)),
+                                            Units::Metric => (r.l_per_100km.to_string(), format!("{} mpg", r.mpg)),
+                                        };
+                                        let unit = if units.get() == Units::Us { "mpg" } else { "L/100 km" };
+                                        view! {
+                                            <div class="kpi" data-testid=format!("kpi-{}", r.key)>
+                                                <div class="kpi-label">{r.label}</div>
+                                                <div class="kpi-value">{primary} <span>{unit}</span></div>
+                                                <div class="kpi-sub">{secondary}</div>
+                                            </div>
+                                        }
+                                    })
+                                    .collect_view()}
+                            </div>
+                            <table class="table">
+                                <thead>
+                                    <tr>
+                                        <th scope="col">"Test"</th>
+                                        <th scope="col" class="num">"Label mpg"</th>
+                                        <th scope="col" class="num">"Unadjusted"</th>
+                                        <th scope="col" class="num">"L/100 km"</th>
+                                        <th scope="col" class="num">"Unadjusted"</th>
+                                        <th scope="col" class="num">"Paper"</th>
+                                    </tr>
+                                </thead>
+                                <tbody>
+                                    {rows
+                                        .into_iter()
+                                        .map(|r| {
+                                            view! {
+                                                <tr data-testid=format!("row-{}", r.key)>
+                                                    <th scope="row">{r.label}</th>
+                                                    <td class="num strong">
+                                                        <span data-testid=format!("{}-mpg", r.key) data-value=r.mpg_exact.clone()>
+                                                            {r.mpg.clone()}
+                                                        </span>
+                                                    </td>
+                                                    <td class="num">{r.mpg_unadjusted.clone()}</td>
+                                                    <td class="num">
+                                                        <span data-testid=format!("{}-l-per-100km", r.key)>{r.l_per_100km.clone()}</span>
+                                                    </td>
+                                                    <td class="num">{r.l_per_100km_unadjusted.clone()}</td>
+                                                    <td class="num muted">{r.paper_mpg.clone()}</td>
+                                                </tr>
+                                            }
+                                        })
+                                        .collect_view()}
+                                </tbody>
+                            </table>
+                            <p class="muted small">
+                                "Charge-sustaining corrected urban: "
+                                <span data-testid="urban-mpg-cs">{crate::view_model::units::one_decimal(e.urban_mpg_cs)}</span>
+                                " mpg"
+                            </p>
+                        }
+                            .into_any()
+                    }
+                }}
+                <p class="explain">{explain::ECONOMY}</p>
+                {move || (arch.get() != ArchId::Conventional).then(|| view! { <p class="explain">{explain::WHY_URBAN}</p> })}
+            </div>
+            <div class="card performance" data-testid="performance">
+                <div class="card-head">
+                    <h2>"Performance"</h2>
+                </div>
+                {move || match perf.get() {
+                    None => view! { <p class="muted">"Running the full-pedal tests…"</p> }.into_any(),
+                    Some(p) => view! {
+                        <table class="table">
+                            <tbody>
+                                {performance_rows(&p, units.get())
+                                    .into_iter()
+                                    .map(|r| {
+                                        let met = r.met;
+                                        view! {
+                                            <tr data-testid=format!("perf-{}", r.key) title=r.explanation>
+                                                <th scope="row">{r.label}</th>
+                                                <td class="num strong">{r.value} " " {r.unit}</td>
+                                                <td class="limit">
+                                                    {r.constraint.map(|c| view! {
+                                                        <span
+                                                            class="badge"
+                                                            class:ok=met == Some(true)
+                                                            class:bad=met == Some(false)
+                                                            data-testid=format!("perf-{}-met", r.key)
+                                                        >
+                                                            {if met == Some(true) { "✓ " } else { "✗ " }}
+                                                            {c}
+                                                        </span>
+                                                    })}
+                                                </td>
+                                            </tr>
+                                        }
+                                    })
+                                    .collect_view()}
+                            </tbody>
+                        </table>
+                    }
+                        .into_any(),
+                }}
+                <p class="explain">{explain::PERFORMANCE}</p>
+            </div>
+        </div>
+    }
+}
+
+/// The single run's figures, timing and exports.
+#[component]
+fn RunSummaryCard(
+    out: RwSignal<Option<Arc<Explored>>>,
+    timing: RwSignal<Timing>,
+    economy: RwSignal<Option<Economy>>,
+    perf: RwSignal<Option<PerformanceReport>>,
+    ctx: Ctx,
+) -> impl IntoView {
+    let _ = ctx;
+    view! {
+        <div class="card run" data-testid="run">
+            {move || out.get().map(|o| {
+                let name = o.view.cycle_name.clone();
+                let items = o.view.items.clone();
+                let csv_o = o.clone();
+                let json_o = o.clone();
+                view! {
+                    <div class="card-head">
+                        <h2>"This run: " {name}</h2>
+                        <div class="exports">
+                            <button
+                                class="button small"
+                                data-testid="export-csv"
+                                on:click=move |_| {
+                                    let csv = csv_o.run.trace.as_ref().map(|t| t.to_csv()).unwrap_or_default();
+                                    browser::download(&format!("hevlab-{}-{}.csv", csv_o.config.arch.as_str(), csv_o.run.summary.cycle), "text/csv", &csv);
+                                }
+                            >
+                                "Run CSV ↓"
+                            </button>
+                            <button
+                                class="button small"
+                                data-testid="export-json"
+                                on:click=move |_| {
+                                    let json = vm::result_json(&json_o.config, &json_o.doc, &json_o.run, economy.get_untracked().as_ref(), perf.get_untracked().as_ref());
+                                    browser::download(&format!("hevlab-{}.json", json_o.config.arch.as_str()), "application/json", &json);
+                                }
+                            >
+                                "Result JSON ↓"
+                            </button>
+                        </div>
+                    </div>
+                    <dl class="facts">
+                        {items
+                            .into_iter()
+                            .map(|(label, value, key)| view! {
+                                <div>
+                                    <dt>{label}</dt>
+                                    <dd data-testid=key>{value}</dd>
+                                </div>
+                            })
+                            .collect_view()}
+                    </dl>
+                }
+            })}
+            <p class="timing" data-testid="timing">
+                {move || {
+                    let t = timing.get();
+                    format!(
+                        "Simulated in this browser (WebAssembly): cycle {}, plots {}; input to redrawn page ",
+                        duration_text(t.sim_ms),
+                        duration_text(t.plots_ms),
+                    )
+                }}
+                <strong data-testid="run-ms">
+                    {move || timing.get().redraw_ms.map(|ms| format!("{ms:.0}")).unwrap_or_else(|| "…".into())}
+                </strong>
+                " ms."
+            </p>
+        </div>
+    }
+}
+
+/// Pinning a design to compare it with the next ones.
+#[component]
+fn Pin(
+    ctx: Ctx,
+    out: RwSignal<Option<Arc<Explored>>>,
+    economy: RwSignal<Option<Economy>>,
+    perf: RwSignal<Option<PerformanceReport>>,
+) -> impl IntoView {
+    let snapshot = move || {
+        out.get().map(|o| Snapshot {
+            economy: economy.get(),
+            performance: perf.get(),
+            run_mpg: o.run.summary.mpg_unadjusted,
+            rated_power_kw: sim_core::optimize::rated_power_kw(&o.doc),
+        })
+    };
+    let pin = move |_| {
+        if let (Some(o), Some(s)) = (out.get_untracked(), snapshot()) {
+            ctx.pinned.set(Some(Pinned {
+                label: label_of(&o.config, s.rated_power_kw),
+                config: o.config.clone(),
+                figures: s,
+            }));
+        }
+    };
+    view! {
+        <div class="card pin" data-testid="pin-card">
+            <div class="card-head">
+                <h2>"Compare designs"</h2>
+                <div class="exports">
+                    <button class="button small" data-testid="pin" on:click=pin>"Pin this design"</button>
+                    {move || ctx.pinned.with(|p| p.is_some()).then(|| view! {
+                        <button
+                            class="button small"
+                            on:click=move |_| {
+                                if let Some(p) = ctx.pinned.get_untracked() {
+                                    ctx.reconfigure(|c| *c = Config { tab: c.tab, job: c.job.clone(), ..p.config.clone() });
+                                }
+                            }
+                        >
+                            "Restore pinned"
+                        </button>
+                        <button class="button small" on:click=move |_| ctx.pinned.set(None)>"Unpin"</button>
+                    })}
+                </div>
+            </div>
+            {move || match (ctx.pinned.get(), snapshot()) {
+                (Some(p), Some(now)) => {
+                    let current_label = out.with(|o| o.as_ref().map(|o| label_of(&o.config, now.rated_power_kw))).unwrap_or_default();
+                    view! {
+                        <table class="table" data-testid="pin-table">
+                            <thead>
+                                <tr>
+                                    <th></th>
+                                    <th class="num" scope="col">"Pinned"<br/><small class="muted">{p.label.clone()}</small></th>
+                                    <th class="num" scope="col">"Current"<br/><small class="muted">{current_label}</small></th>
+                                    <th class="num" scope="col">"Change"</th>
+                                </tr>
+                            </thead>
+                            <tbody>
+                                {pin_lines(&p.figures, &now)
+                                    .into_iter()
+                                    .map(|(label, a, b, d)| {
+                                        let cls = if d.ends_with("better") { "num good" } else if d.ends_with("worse") { "num poor" } else { "num" };
+                                        view! {
+                                            <tr>
+                                                <th scope="row">{label}</th>
+                                                <td class="num">{a}</td>
+                                                <td class="num">{b}</td>
+                                                <td class=cls>{d}</td>
+                                            </tr>
+                                        }
+                                    })
+                                    .collect_view()}
+                            </tbody>
+                        </table>
+                    }
+                        .into_any()
+                }
+                _ => view! {
+                    <p class="muted">"Pin this design, then change something: the two appear side by side."</p>
+                }
+                    .into_any(),
+            }}
+        </div>
+    }
+}
+
+/// Where the pointer is over a plot, as fractions of its box.
+fn pointer_fraction(ev: &web_sys::PointerEvent) -> Option<(f64, f64)> {
+    let el = ev.current_target()?.dyn_into::<web_sys::Element>().ok()?;
+    let r = el.get_bounding_client_rect();
+    if r.width() <= 0.0 || r.height() <= 0.0 {
+        return None;
+    }
+    Some((
+        (ev.client_x() as f64 - r.left()) / r.width(),
+        (ev.client_y() as f64 - r.top()) / r.height(),
+    ))
+}
+
+/// A time plot with its cursor overlay.
+#[component]
+fn TimeFigure(
+    o: Arc<Explored>,
+    pick: fn(&Explored) -> Option<&TimePlot>,
+    cursor: RwSignal<usize>,
+    explain: &'static str,
+    testid: &'static str,
+) -> impl IntoView {
+    let Some(plot) = pick(&o) else {
+        return ().into_any();
+    };
+    let svg = plot.svg.clone();
+    let name = plot.name;
+    let o2 = o.clone();
+    let o3 = o.clone();
+    view! {
+        <figure class="figure" data-testid=testid>
+            <div
+                class="svg stack"
+                on:pointermove=move |ev: web_sys::PointerEvent| {
+                    if let (Some((fx, _)), Some(p)) = (pointer_fraction(&ev), pick(&o2)) {
+                        if let Some(i) = p.index_at(fx) {
+                            cursor.set(i);
+                        }
+                    }
+                }
+            >
+                <div inner_html=svg.clone()></div>
+                <div class="overlay" inner_html=move || pick(&o3).map(|p| p.overlay(cursor.get())).unwrap_or_default()></div>
+            </div>
+            <figcaption>
+                <span>{explain}</span>
+                <button
+                    class="link"
+                    aria-label=format!("Download the {name} plot as SVG")
+                    on:click=move |_| browser::download(&format!("hevlab-{name}.svg"), "image/svg+xml", &svg)
+                >
+                    "SVG ↓"
+                </button>
+            </figcaption>
+        </figure>
+    }
+    .into_any()
+}
+
+/// A map plot with the cursor's operating point ringed.
+#[component]
+fn MapFigure(
+    o: Arc<Explored>,
+    pick: fn(&Explored) -> Option<&MapPlot>,
+    cursor: RwSignal<usize>,
+    explain: &'static str,
+    testid: &'static str,
+) -> impl IntoView {
+    let Some(plot) = pick(&o) else {
+        return ().into_any();
+    };
+    let svg = plot.svg.clone();
+    let name = plot.name;
+    let o3 = o.clone();
+    view! {
+        <figure class="figure" data-testid=testid>
+            <div class="svg stack">
+                <div inner_html=svg.clone()></div>
+                <div class="overlay" inner_html=move || pick(&o3).map(|p| p.overlay(cursor.get())).unwrap_or_default()></div>
+            </div>
+            <figcaption>
+                <span>{explain}</span>
+                <button
+                    class="link"
+                    aria-label=format!("Download the {name} plot as SVG")
+                    on:click=move |_| browser::download(&format!("hevlab-{name}.svg"), "image/svg+xml", &svg)
+                >
+                    "SVG ↓"
+                </button>
+            </figcaption>
+        </figure>
+    }
+    .into_any()
+}
+
+/// Every plot of a run, the cursor and the diagrams.
+#[component]
+fn Plots(o: Arc<Explored>, cursor: RwSignal<usize>, ctx: Ctx) -> impl IntoView {
+    let n = o.samples.max(1);
+    let arch = o.config.arch;
+    let units = o.config.units;
+    let od = o.clone();
+    let ol = o.clone();
+    let or = o.clone();
+    let evt = matches!(arch, ArchId::OneModeEvt | ArchId::TwoModeEvt);
+    let _ = ctx;
+    view! {
+        <div class="card cursor-card">
+            <div class="card-head">
+                <h2>"At the cursor"</h2>
+                <label class="cursor-label" for="cursor">"Time"</label>
+                <input
+                    id="cursor"
+                    class="cursor"
+                    type="range"
+                    min="0"
+                    max=(n - 1).to_string()
+                    data-testid="cursor"
+                    prop:value=move || cursor.get().to_string()
+                    on:input=move |ev| {
+                        if let Ok(i) = event_target_value(&ev).parse::<usize>() {
+                            cursor.set(i.min(n - 1));
+                        }
+                    }
+                />
+            </div>
+            <div class="cursor-grid">
+                <dl class="readouts" data-testid="readouts">
+                    {move || {
+                        let tr = or.run.trace.clone().unwrap_or_default();
+                        readouts(&tr, cursor.get(), arch, units)
+                            .into_iter()
+                            .map(|(l, v)| view! { <div><dt>{l}</dt><dd>{v}</dd></div> })
+                            .collect_view()
+                    }}
+                </dl>
+                <figure class="figure" data-testid="diagram">
+                    <div
+                        class="svg"
+                        inner_html=move || {
+                            let tr = od.run.trace.as_ref();
+                            tr.map(|t| powertrain(arch, &flows_at(t, cursor.get()))).unwrap_or_default()
+                        }
+                    ></div>
+                    <figcaption><span>{explain::DIAGRAM}</span></figcaption>
+                </figure>
+            </div>
+            {evt.then(|| view! {
+                <figure class="figure lever" data-testid="lever">
+                    <div
+                        class="svg"
+                        inner_html=move || {
+                            let tr = ol.run.trace.clone().unwrap_or_default();
+                            lever_svg(&levers(&ol.doc, &tr, cursor.get()))
+                        }
+                    ></div>
+                    <figcaption><span>{explain::LEVER}</span></figcaption>
+                </figure>
+            })}
+        </div>
+        <div class="card plots">
+            <TimeFigure o=o.clone() pick=|e| Some(&e.speed) cursor=cursor explain=explain::SPEED testid="plot-speed" />
+            <TimeFigure o=o.clone() pick=|e| e.soc.as_ref() cursor=cursor explain=explain::SOC testid="plot-soc" />
+            <TimeFigure o=o.clone() pick=|e| Some(&e.power) cursor=cursor explain=explain::POWER testid="plot-power" />
+        </div>
+        <div class="maps">
+            <div class="card">
+                <MapFigure o=o.clone() pick=|e| Some(&e.engine) cursor=cursor explain=explain::ENGINE_MAP testid="plot-engine-map" />
+            </div>
+            {o.machine.is_some().then(|| view! {
+                <div class="card">
+                    <MapFigure o=o.clone() pick=|e| e.machine.as_ref() cursor=cursor explain=explain::MACHINE_MAP testid="plot-machine-map" />
+                </div>
+            })}
+            {o.generator.is_some().then(|| view! {
+                <div class="card">
+                    <MapFigure o=o.clone() pick=|e| e.generator.as_ref() cursor=cursor explain="MG1, on the sun gear, mostly generates: it sets the engine's speed and feeds MG2." testid="plot-generator-map" />
+                </div>
+            })}
+        </div>
+        <div class="card">
+            <Figure title="energy breakdown" file="hevlab-energy".to_string() svg=o.energy.clone() explain=explain::ENERGY testid="plot-energy" />
+        </div>
+    }
+}

@@ -1,0 +1,173 @@
+//! The few browser APIs the page calls: the clock, the address bar, downloads, files, `fetch`
+//! and server-sent events. Thin wrappers, no logic.
+
+use wasm_bindgen::closure::Closure;
+use wasm_bindgen::{JsCast, JsValue};
+use wasm_bindgen_futures::JsFuture;
+
+fn window() -> web_sys::Window {
+    leptos::prelude::window()
+}
+
+/// A high-resolution timestamp, ms.
+pub fn now_ms() -> f64 {
+    window()
+        .performance()
+        .map_or_else(js_sys::Date::now, |p| p.now())
+}
+
+/// The page's query string (`?a=b`, or empty).
+pub fn query() -> String {
+    window().location().search().unwrap_or_default()
+}
+
+/// The page's address without query (`http://host:port/path`).
+pub fn base_url() -> String {
+    let l = window().location();
+    format!(
+        "{}{}",
+        l.origin().unwrap_or_default(),
+        l.pathname().unwrap_or_else(|_| "/".into())
+    )
+}
+
+/// Replaces the query string in the address bar without reloading or adding history.
+pub fn replace_query(query: &str) {
+    let path = window()
+        .location()
+        .pathname()
+        .unwrap_or_else(|_| "/".into());
+    if let Ok(h) = window().history() {
+        let _ = h.replace_state_with_url(&JsValue::NULL, "", Some(&format!("{path}{query}")));
+    }
+}
+
+/// Offers `text` as a file download.
+pub fn download(file_name: &str, mime: &str, text: &str) {
+    let parts = js_sys::Array::of1(&JsValue::from_str(text));
+    let opts = web_sys::BlobPropertyBag::new();
+    opts.set_type(mime);
+    let Ok(blob) = web_sys::Blob::new_with_str_sequence_and_options(&parts, &opts) else {
+        return;
+    };
+    let Ok(url) = web_sys::Url::create_object_url_with_blob(&blob) else {
+        return;
+    };
+    let document = leptos::prelude::document();
+    if let Ok(a) = document.create_element("a") {
+        if let Ok(a) = a.dyn_into::<web_sys::HtmlAnchorElement>() {
+            a.set_href(&url);
+            a.set_download(file_name);
+            a.click();
+        }
+    }
+    let _ = web_sys::Url::revoke_object_url(&url);
+}
+
+/// Copies text to the clipboard (best effort).
+pub fn copy_text(text: &str) {
+    let clipboard = window().navigator().clipboard();
+    let _ = clipboard.write_text(text);
+}
+
+/// The text of a user's file.
+pub async fn read_file(file: web_sys::File) -> Result<String, String> {
+    let text = JsFuture::from(file.text())
+        .await
+        .map_err(|e| format!("cannot read the file: {e:?}"))?;
+    text.as_string()
+        .ok_or_else(|| "the file is not text".to_string())
+}
+
+/// `fetch` with an optional JSON body; returns the status and the body text.
+pub async fn fetch(method: &str, url: &str, json: Option<String>) -> Result<(u16, String), String> {
+    let init = web_sys::RequestInit::new();
+    init.set_method(method);
+    if let Some(body) = &json {
+        init.set_body(&JsValue::from_str(body));
+        let headers = web_sys::Headers::new().map_err(|e| format!("{e:?}"))?;
+        let _ = headers.set("content-type", "application/json");
+        init.set_headers(&headers);
+    }
+    let request = web_sys::Request::new_with_str_and_init(url, &init)
+        .map_err(|e| format!("bad request: {e:?}"))?;
+    let resp = JsFuture::from(window().fetch_with_request(&request))
+        .await
+        .map_err(|_| "the server did not answer (is `hevlab serve` running?)".to_string())?;
+    let resp: web_sys::Response = resp.dyn_into().map_err(|_| "not a response".to_string())?;
+    let status = resp.status();
+    let text = match resp.text() {
+        Ok(p) => JsFuture::from(p)
+            .await
+            .ok()
+            .and_then(|t| t.as_string())
+            .unwrap_or_default(),
+        Err(_) => String::new(),
+    };
+    Ok((status, text))
+}
+
+/// The message of an API error body (`{"error": {"message": ...}}`), or the body itself.
+pub fn error_message(status: u16, body: &str) -> String {
+    let parsed: Option<serde_json::Value> = serde_json::from_str(body).ok();
+    let msg = parsed
+        .as_ref()
+        .and_then(|v| v.get("error"))
+        .and_then(|e| e.get("message"))
+        .and_then(|m| m.as_str())
+        .map(str::to_string);
+    match msg {
+        Some(m) => format!("{m} (HTTP {status})"),
+        None if body.is_empty() => format!("HTTP {status}"),
+        None => format!(
+            "HTTP {status}: {}",
+            body.chars().take(200).collect::<String>()
+        ),
+    }
+}
+
+/// A subscription to server-sent events; closed when dropped.
+pub struct EventStream {
+    source: web_sys::EventSource,
+    _listeners: Vec<Closure<dyn FnMut(web_sys::MessageEvent)>>,
+    _on_error: Closure<dyn FnMut(web_sys::Event)>,
+}
+
+impl EventStream {
+    /// Listens to the named events at `url`; `on_data` gets each event's data, `on_error` is
+    /// called when the connection fails.
+    pub fn open(
+        url: &str,
+        events: &[&str],
+        on_data: impl Fn(String) + Clone + 'static,
+        on_error: impl Fn() + 'static,
+    ) -> Result<EventStream, String> {
+        let source = web_sys::EventSource::new(url).map_err(|e| format!("cannot listen: {e:?}"))?;
+        let mut listeners = Vec::new();
+        for name in events {
+            let f = on_data.clone();
+            let cb = Closure::<dyn FnMut(web_sys::MessageEvent)>::new(
+                move |ev: web_sys::MessageEvent| {
+                    if let Some(s) = ev.data().as_string() {
+                        f(s);
+                    }
+                },
+            );
+            let _ = source.add_event_listener_with_callback(name, cb.as_ref().unchecked_ref());
+            listeners.push(cb);
+        }
+        let on_error = Closure::<dyn FnMut(web_sys::Event)>::new(move |_| on_error());
+        source.set_onerror(Some(on_error.as_ref().unchecked_ref()));
+        Ok(EventStream {
+            source,
+            _listeners: listeners,
+            _on_error: on_error,
+        })
+    }
+}
+
+impl Drop for EventStream {
+    fn drop(&mut self) {
+        self.source.close();
+    }
+}

@@ -1,0 +1,334 @@
+//! The vehicle parameters the Explore page edits: how each reads from and writes to a vehicle
+//! document, its label, unit, input attributes and the document field its errors name.
+
+use super::units::Units;
+use sim_core::VehicleDoc;
+
+/// An editable parameter.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub enum Param {
+    /// Traction machine rated torque, N·m.
+    MotorTorque,
+    /// Traction machine rated (maximum) speed, rpm.
+    MotorSpeed,
+    /// Battery capacity, A·h.
+    BatteryCapacity,
+    /// Battery charging power limit, kW.
+    MaxCharge,
+    /// Battery discharging power limit, kW.
+    MaxDischarge,
+    /// Test mass, kg.
+    Mass,
+    /// Initial SOC of the single run.
+    SocInitial,
+    /// w_e.
+    WeightEngine,
+    /// w_m.
+    WeightMachine,
+    /// w_t.
+    WeightTransmission,
+    /// w_b.
+    WeightBattery,
+    /// w_c1 on urban cycles.
+    WeightRechargeUrban,
+    /// w_c1 on the highway cycle.
+    WeightRechargeHighway,
+    /// w_c2.
+    WeightRechargeSlope,
+}
+
+/// Which group of inputs a parameter belongs to.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Group {
+    /// Traction machine.
+    Machine,
+    /// Battery.
+    Battery,
+    /// Vehicle.
+    Vehicle,
+    /// Energy management.
+    Strategy,
+}
+
+impl Group {
+    /// Heading of the group.
+    pub fn title(self) -> &'static str {
+        match self {
+            Group::Machine => "Traction machine",
+            Group::Battery => "Battery",
+            Group::Vehicle => "Vehicle",
+            Group::Strategy => "Energy management",
+        }
+    }
+}
+
+impl Param {
+    /// Every parameter, in the order of the form.
+    pub const ALL: [Param; 14] = [
+        Param::MotorTorque,
+        Param::MotorSpeed,
+        Param::BatteryCapacity,
+        Param::MaxCharge,
+        Param::MaxDischarge,
+        Param::Mass,
+        Param::SocInitial,
+        Param::WeightEngine,
+        Param::WeightMachine,
+        Param::WeightTransmission,
+        Param::WeightBattery,
+        Param::WeightRechargeUrban,
+        Param::WeightRechargeHighway,
+        Param::WeightRechargeSlope,
+    ];
+
+    /// Key in the URL and in `data-testid`s.
+    pub fn key(self) -> &'static str {
+        match self {
+            Param::MotorTorque => "motor-torque",
+            Param::MotorSpeed => "motor-speed",
+            Param::BatteryCapacity => "battery-ah",
+            Param::MaxCharge => "charge-kw",
+            Param::MaxDischarge => "discharge-kw",
+            Param::Mass => "mass",
+            Param::SocInitial => "soc-initial",
+            Param::WeightEngine => "w-engine",
+            Param::WeightMachine => "w-machine",
+            Param::WeightTransmission => "w-transmission",
+            Param::WeightBattery => "w-battery",
+            Param::WeightRechargeUrban => "w-recharge-urban",
+            Param::WeightRechargeHighway => "w-recharge-highway",
+            Param::WeightRechargeSlope => "w-recharge-slope",
+        }
+    }
+
+    /// The parameter of a key.
+    pub fn from_key(key: &str) -> Option<Param> {
+        Param::ALL.into_iter().find(|p| p.key() == key)
+    }
+
+    /// Label of the input.
+    pub fn label(self) -> &'static str {
+        match self {
+            Param::MotorTorque => "Rated torque",
+            Param::MotorSpeed => "Rated speed",
+            Param::BatteryCapacity => "Capacity",
+            Param::MaxCharge => "Max charge power",
+            Param::MaxDischarge => "Max discharge power",
+            Param::Mass => "Test mass",
+            Param::SocInitial => "Initial SOC",
+            Param::WeightEngine => "Engine loss weight w_e",
+            Param::WeightMachine => "Machine loss weight w_m",
+            Param::WeightTransmission => "Transmission loss weight w_t",
+            Param::WeightBattery => "Battery loss weight w_b",
+            Param::WeightRechargeUrban => "Recharge weight w_c1 (urban)",
+            Param::WeightRechargeHighway => "Recharge weight w_c1 (highway)",
+            Param::WeightRechargeSlope => "Recharge slope w_c2",
+        }
+    }
+
+    /// A one-line hint shown under the input.
+    pub fn hint(self) -> &'static str {
+        match self {
+            Param::MotorTorque => "Torque the machine gives up to its base speed.",
+            Param::MotorSpeed => "The machine's top speed (the paper's rated speed).",
+            Param::BatteryCapacity => "Charge the pack holds; with its voltage, its energy.",
+            Param::MaxCharge => "Caps regenerative braking and engine charging.",
+            Param::MaxDischarge => "Caps electric assist and electric driving.",
+            Param::Mass => "Curb mass plus the test load.",
+            Param::SocInitial => "Battery state of charge at the start of this run.",
+            Param::WeightEngine => "How much the strategy minds engine losses.",
+            Param::WeightMachine => "How much it minds motor and inverter losses.",
+            Param::WeightTransmission => "How much it minds gearbox losses.",
+            Param::WeightBattery => "How much it minds battery heat (I²R).",
+            Param::WeightRechargeUrban => "Price of battery energy in town (higher saves charge).",
+            Param::WeightRechargeHighway => "Price of battery energy on the highway.",
+            Param::WeightRechargeSlope => "How the price falls as SOC rises above target.",
+        }
+    }
+
+    /// The group it is shown in.
+    pub fn group(self) -> Group {
+        match self {
+            Param::MotorTorque | Param::MotorSpeed => Group::Machine,
+            Param::BatteryCapacity | Param::MaxCharge | Param::MaxDischarge => Group::Battery,
+            Param::Mass | Param::SocInitial => Group::Vehicle,
+            _ => Group::Strategy,
+        }
+    }
+
+    /// Only hybrids have it.
+    pub fn hybrid_only(self) -> bool {
+        self != Param::Mass
+    }
+
+    /// The unit shown beside the input.
+    pub fn unit(self, units: Units) -> &'static str {
+        match self {
+            Param::MotorTorque => "N·m",
+            Param::MotorSpeed => "rpm",
+            Param::BatteryCapacity => "A·h",
+            Param::MaxCharge | Param::MaxDischarge => "kW",
+            Param::Mass => units.mass_unit(),
+            _ => "",
+        }
+    }
+
+    /// Decimals worth showing in the input.
+    pub fn decimals(self) -> usize {
+        match self {
+            Param::MotorTorque | Param::MotorSpeed | Param::Mass => 1,
+            Param::MaxCharge | Param::MaxDischarge | Param::BatteryCapacity => 2,
+            _ => 3,
+        }
+    }
+
+    /// `step` attribute of the number input (also the arrow-key increment).
+    pub fn step(self, units: Units) -> f64 {
+        match self {
+            Param::MotorTorque => 1.0,
+            Param::MotorSpeed => 100.0,
+            Param::BatteryCapacity => 0.1,
+            Param::MaxCharge | Param::MaxDischarge => 0.5,
+            Param::Mass => match units {
+                Units::Metric => 10.0,
+                Units::Us => 20.0,
+            },
+            Param::SocInitial => 0.01,
+            _ => 0.05,
+        }
+    }
+
+    /// The document field that validation errors name.
+    pub fn field(self) -> &'static str {
+        match self {
+            Param::MotorTorque => "hybrid.traction_machine.rated_torque_nm",
+            Param::MotorSpeed => "hybrid.traction_machine.rated_speed_rpm",
+            Param::BatteryCapacity => "hybrid.battery.capacity_ah",
+            Param::MaxCharge => "hybrid.battery.max_charge_power_w",
+            Param::MaxDischarge => "hybrid.battery.max_discharge_power_w",
+            Param::Mass => "mass_kg",
+            Param::SocInitial => "hybrid.control.soc_initial",
+            Param::WeightEngine => "hybrid.control.weight_engine",
+            Param::WeightMachine => "hybrid.control.weight_machine",
+            Param::WeightTransmission => "hybrid.control.weight_transmission",
+            Param::WeightBattery => "hybrid.control.weight_battery",
+            Param::WeightRechargeUrban => "hybrid.control.weight_recharge_base_urban",
+            Param::WeightRechargeHighway => "hybrid.control.weight_recharge_base_highway",
+            Param::WeightRechargeSlope => "hybrid.control.weight_recharge_slope",
+        }
+    }
+
+    /// Its value in a document, in the stored unit (kW for powers, kg, N·m, rpm, A·h, 1).
+    pub fn get(self, doc: &VehicleDoc) -> Option<f64> {
+        if self == Param::Mass {
+            return Some(doc.mass_kg);
+        }
+        let h = doc.hybrid.as_ref()?;
+        let k = &h.control;
+        Some(match self {
+            Param::MotorTorque => h.traction_machine.rated_torque_nm,
+            Param::MotorSpeed => h.traction_machine.rated_speed_rpm,
+            Param::BatteryCapacity => h.battery.capacity_ah,
+            Param::MaxCharge => h.battery.max_charge_power_w / 1000.0,
+            Param::MaxDischarge => h.battery.max_discharge_power_w / 1000.0,
+            Param::SocInitial => k.soc_initial,
+            Param::WeightEngine => k.weight_engine,
+            Param::WeightMachine => k.weight_machine,
+            Param::WeightTransmission => k.weight_transmission,
+            Param::WeightBattery => k.weight_battery,
+            Param::WeightRechargeUrban => k.weight_recharge_base_urban,
+            Param::WeightRechargeHighway => k.weight_recharge_base_highway,
+            Param::WeightRechargeSlope => k.weight_recharge_slope,
+            Param::Mass => doc.mass_kg,
+        })
+    }
+
+    /// Writes a value (stored unit) into a document; a no-op where the document lacks it.
+    pub fn set(self, doc: &mut VehicleDoc, v: f64) {
+        if self == Param::Mass {
+            doc.mass_kg = v;
+            return;
+        }
+        let Some(h) = doc.hybrid.as_mut() else {
+            return;
+        };
+        let k = &mut h.control;
+        match self {
+            Param::MotorTorque => h.traction_machine.rated_torque_nm = v,
+            Param::MotorSpeed => h.traction_machine.rated_speed_rpm = v,
+            Param::BatteryCapacity => h.battery.capacity_ah = v,
+            Param::MaxCharge => h.battery.max_charge_power_w = v * 1000.0,
+            Param::MaxDischarge => h.battery.max_discharge_power_w = v * 1000.0,
+            Param::SocInitial => k.soc_initial = v,
+            Param::WeightEngine => k.weight_engine = v,
+            Param::WeightMachine => k.weight_machine = v,
+            Param::WeightTransmission => k.weight_transmission = v,
+            Param::WeightBattery => k.weight_battery = v,
+            Param::WeightRechargeUrban => k.weight_recharge_base_urban = v,
+            Param::WeightRechargeHighway => k.weight_recharge_base_highway = v,
+            Param::WeightRechargeSlope => k.weight_recharge_slope = v,
+            Param::Mass => {}
+        }
+    }
+
+    /// The stored value as shown in the input (only mass converts).
+    pub fn to_shown(self, stored: f64, units: Units) -> f64 {
+        if self == Param::Mass {
+            units.mass(stored)
+        } else {
+            stored
+        }
+    }
+
+    /// A shown value back to the stored unit.
+    pub fn from_shown(self, shown: f64, units: Units) -> f64 {
+        if self == Param::Mass {
+            units.mass_to_kg(shown)
+        } else {
+            shown
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use sim_core::presets::preset;
+    use sim_core::ArchId;
+
+    #[test]
+    fn every_parameter_round_trips_through_a_hybrid_document() {
+        let mut doc = preset(ArchId::OneModeEvt).expect("preset");
+        for p in Param::ALL {
+            let v = p.get(&doc).expect("hybrids have every parameter");
+            p.set(&mut doc, v * 1.1 + 0.01);
+            let back = p.get(&doc).expect("still there");
+            assert!((back - (v * 1.1 + 0.01)).abs() < 1e-9, "{p:?}");
+            assert_eq!(Param::from_key(p.key()), Some(p));
+        }
+    }
+
+    #[test]
+    fn the_conventional_vehicle_only_has_a_mass() {
+        let doc = preset(ArchId::Conventional).expect("preset");
+        for p in Param::ALL {
+            assert_eq!(p.get(&doc).is_some(), !p.hybrid_only(), "{p:?}");
+        }
+    }
+
+    #[test]
+    fn invalid_values_are_reported_on_the_parameters_field() {
+        let mut doc = preset(ArchId::StrongCIsg).expect("preset");
+        for p in Param::ALL {
+            let mut d = doc.clone();
+            p.set(&mut d, -1e6);
+            let errors = d.validation_errors();
+            assert!(
+                errors.iter().any(|e| e.field() == Some(p.field())),
+                "{p:?}: {errors:?}"
+            );
+        }
+        Param::Mass.set(&mut doc, 1500.0);
+        assert!(doc.validate().is_ok());
+    }
+}

@@ -1,0 +1,936 @@
+//! The Explore page's plots, built from a run's trace: speed, SOC and power against time (one
+//! shared frame, so one cursor lines up across them), the engine and machine operating points
+//! over their efficiency maps, and where the energy went.
+
+use super::svg::{
+    esc, n1, nice_range, pale_ramp, png_data_url, Chart, Swatch, INK, MARGINS, MUTED,
+};
+use super::units::{fixed, Units};
+use sim_core::analysis::EnergyAudit;
+use sim_core::components::electric_machine::{ElectricMachine, ElectricMachineDoc};
+use sim_core::components::engine::Engine;
+use sim_core::sim::Trace;
+use sim_core::units::{rad_per_s_to_rpm, rpm_to_rad_per_s};
+use sim_core::{ArchId, VehicleDoc};
+use std::fmt::Write;
+
+/// The page's colours, one per quantity, used by every plot and the diagram.
+pub mod colors {
+    /// Engine.
+    pub const ENGINE: &str = "#d9480f";
+    /// Traction machine (ISG or MG2).
+    pub const MACHINE: &str = "#1971c2";
+    /// Second machine (MG1).
+    pub const GENERATOR: &str = "#7048e8";
+    /// Battery.
+    pub const BATTERY: &str = "#2b8a3e";
+    /// Wheels.
+    pub const WHEELS: &str = "#343a40";
+    /// Friction brakes.
+    pub const BRAKES: &str = "#c92a2a";
+    /// Target speed.
+    pub const TARGET: &str = "#98a6b5";
+    /// Achieved speed.
+    pub const ACHIEVED: &str = "#0f6e5a";
+}
+
+/// Width of every time plot's view box.
+pub const TIME_W: f64 = 760.0;
+/// Height of every time plot's view box.
+pub const TIME_H: f64 = 210.0;
+
+/// A plot against time with the series its cursor reads out.
+#[derive(Debug, Clone)]
+pub struct TimePlot {
+    /// File-name stem for exports.
+    pub name: &'static str,
+    /// The finished SVG.
+    pub svg: String,
+    chart: Chart,
+    time_s: Vec<f64>,
+    /// (label, colour, values, unit, decimals)
+    series: Vec<(String, &'static str, Vec<f64>, &'static str, usize)>,
+}
+
+/// Index of the trace sample nearest to time `t`.
+pub fn nearest_index(time_s: &[f64], t: f64) -> usize {
+    if time_s.is_empty() {
+        return 0;
+    }
+    let i = time_s.partition_point(|&x| x < t);
+    if i == 0 {
+        0
+    } else if i >= time_s.len() {
+        time_s.len() - 1
+    } else if (time_s[i] - t).abs() < (t - time_s[i - 1]).abs() {
+        i
+    } else {
+        i - 1
+    }
+}
+
+impl TimePlot {
+    /// The sample under a pointer at `fx` (0..1 across the plot's width), if over the data.
+    pub fn index_at(&self, fx: f64) -> Option<usize> {
+        let px = fx * self.chart.width;
+        let a = self.chart.area;
+        if self.time_s.is_empty() || px < a.x - 8.0 || px > a.right() + 8.0 {
+            return None;
+        }
+        Some(nearest_index(&self.time_s, self.chart.x.invert(px)))
+    }
+
+    /// The cursor at sample `i`: a vertical line, a dot on each series and a read-out box.
+    pub fn overlay(&self, i: usize) -> String {
+        let Some(&t) = self.time_s.get(i) else {
+            return self.chart.overlay("");
+        };
+        let a = self.chart.area;
+        let px = self.chart.x.map(t);
+        let mut s = String::new();
+        let _ = write!(
+            s,
+            "<line x1=\"{0}\" y1=\"{1}\" x2=\"{0}\" y2=\"{2}\" stroke=\"{INK}\" stroke-width=\"1\" stroke-dasharray=\"3 2\"/>",
+            n1(px),
+            n1(a.y),
+            n1(a.bottom())
+        );
+        let mut lines = vec![format!("t = {} s", fixed(t, 0))];
+        for (label, color, values, unit, decimals) in &self.series {
+            let v = values.get(i).copied().unwrap_or(f64::NAN);
+            if !v.is_finite() {
+                continue;
+            }
+            let py = self.chart.y.map(v).clamp(a.y, a.bottom());
+            let _ = write!(
+                s,
+                "<circle cx=\"{}\" cy=\"{}\" r=\"3.5\" fill=\"{color}\" stroke=\"#fff\" stroke-width=\"1.5\"/>",
+                n1(px),
+                n1(py)
+            );
+            lines.push(format!("{label}: {} {unit}", fixed(v, *decimals)));
+        }
+        // The box sits right of the cursor, or left of it near the right edge.
+        let box_w = 8.0 + 6.3 * lines.iter().map(|l| l.chars().count()).max().unwrap_or(0) as f64;
+        let box_h = 6.0 + 14.0 * lines.len() as f64;
+        let bx = if px + 10.0 + box_w > a.right() {
+            px - 10.0 - box_w
+        } else {
+            px + 10.0
+        };
+        let by = a.y + 4.0;
+        let _ = write!(
+            s,
+            "<rect x=\"{}\" y=\"{}\" width=\"{}\" height=\"{}\" rx=\"4\" fill=\"#fff\" fill-opacity=\"0.92\" stroke=\"#c3ccd5\"/>",
+            n1(bx),
+            n1(by),
+            n1(box_w),
+            n1(box_h)
+        );
+        for (k, line) in lines.iter().enumerate() {
+            let _ = write!(
+                s,
+                "<text x=\"{}\" y=\"{}\" fill=\"{INK}\">{}</text>",
+                n1(bx + 5.0),
+                n1(by + 15.0 + 14.0 * k as f64),
+                esc(line)
+            );
+        }
+        self.chart.overlay(&s)
+    }
+}
+
+fn time_chart(id: &str, title: &str, time_s: &[f64], y: (f64, f64), y_label: &str) -> Chart {
+    let t_end = time_s.last().copied().unwrap_or(1.0).max(1.0);
+    let (_, t_hi) = nice_range(0.0, t_end, 8);
+    let t_hi = if t_hi > t_end * 1.08 { t_end } else { t_hi };
+    Chart::new(
+        id,
+        title,
+        TIME_W,
+        TIME_H,
+        MARGINS,
+        (0.0, t_hi),
+        y,
+        "Time (s)",
+        y_label,
+    )
+}
+
+/// Target and achieved speed against time.
+pub fn speed_plot(trace: &Trace, units: Units) -> TimePlot {
+    let conv = |v: &Vec<f64>| v.iter().map(|&x| units.speed(x)).collect::<Vec<f64>>();
+    let target = conv(&trace.target_speed_kph);
+    let achieved = conv(&trace.speed_kph);
+    let top = target.iter().chain(&achieved).copied().fold(10.0, f64::max);
+    let (_, hi) = nice_range(0.0, top * 1.05, 5);
+    let su = units.speed_unit();
+    let mut c = time_chart(
+        "speed",
+        "Vehicle speed",
+        &trace.time_s,
+        (0.0, hi),
+        &format!("Speed ({su})"),
+    );
+    c.line(&trace.time_s, &target, colors::TARGET, 2.5, Some("5 3"));
+    c.line(&trace.time_s, &achieved, colors::ACHIEVED, 1.6, None);
+    c.legend("target", colors::TARGET, Swatch::Line { dashed: true });
+    c.legend("achieved", colors::ACHIEVED, Swatch::Line { dashed: false });
+    TimePlot {
+        name: "speed",
+        svg: c.finish(),
+        time_s: trace.time_s.clone(),
+        series: vec![
+            ("target".into(), colors::TARGET, target, su, 1),
+            ("achieved".into(), colors::ACHIEVED, achieved, su, 1),
+        ],
+        chart: c,
+    }
+}
+
+/// Battery SOC against time with the strategy's window shaded.
+pub fn soc_plot(trace: &Trace, window: (f64, f64)) -> TimePlot {
+    let lo = trace.soc.iter().copied().fold(window.0, f64::min);
+    let hi = trace.soc.iter().copied().fold(window.1, f64::max);
+    let (lo, hi) = (
+        ((lo - 0.03) * 50.0).floor() / 50.0,
+        ((hi + 0.03) * 50.0).ceil() / 50.0,
+    );
+    let mut c = time_chart(
+        "soc",
+        "Battery state of charge",
+        &trace.time_s,
+        (lo.max(0.0), hi.min(1.0)),
+        "SOC (–)",
+    );
+    c.band_y(window.0, window.1, colors::BATTERY, 0.12);
+    c.hline(window.0, colors::BATTERY, 1.0, Some("4 3"));
+    c.hline(window.1, colors::BATTERY, 1.0, Some("4 3"));
+    c.line(&trace.time_s, &trace.soc, colors::BATTERY, 1.8, None);
+    c.legend(
+        &format!("window {}–{}", fixed(window.0, 2), fixed(window.1, 2)),
+        "#cfe8d5",
+        Swatch::Fill,
+    );
+    c.legend("SOC", colors::BATTERY, Swatch::Line { dashed: false });
+    TimePlot {
+        name: "soc",
+        svg: c.finish(),
+        time_s: trace.time_s.clone(),
+        series: vec![("SOC".into(), colors::BATTERY, trace.soc.clone(), "", 3)],
+        chart: c,
+    }
+}
+
+/// Mechanical power of a machine from its speed (rpm) and torque (N·m), kW.
+pub fn machine_power_kw(speed_rpm: &[f64], torque_nm: &[f64]) -> Vec<f64> {
+    speed_rpm
+        .iter()
+        .zip(torque_nm)
+        .map(|(n, t)| rpm_to_rad_per_s(*n) * t / 1000.0)
+        .collect()
+}
+
+/// Names of the machines of an architecture: (traction machine, second machine).
+pub fn machine_names(arch: ArchId) -> (&'static str, Option<&'static str>) {
+    match arch {
+        ArchId::Conventional => ("", None),
+        ArchId::BIsg | ArchId::MildCIsg => ("ISG", None),
+        ArchId::StrongCIsg => ("Motor", None),
+        ArchId::OneModeEvt | ArchId::TwoModeEvt => ("MG2", Some("MG1")),
+    }
+}
+
+/// Power at the engine, machines, battery and wheels against time.
+pub fn power_plot(trace: &Trace, arch: ArchId) -> TimePlot {
+    let (m_name, g_name) = machine_names(arch);
+    let mut series: Vec<(String, &'static str, Vec<f64>, &'static str, usize)> = vec![(
+        "engine".into(),
+        colors::ENGINE,
+        trace.engine_power_kw.clone(),
+        "kW",
+        1,
+    )];
+    if arch != ArchId::Conventional {
+        series.push((
+            m_name.into(),
+            colors::MACHINE,
+            machine_power_kw(&trace.machine_speed_rpm, &trace.machine_torque_nm),
+            "kW",
+            1,
+        ));
+        if let Some(g) = g_name {
+            series.push((
+                g.into(),
+                colors::GENERATOR,
+                machine_power_kw(&trace.generator_speed_rpm, &trace.generator_torque_nm),
+                "kW",
+                1,
+            ));
+        }
+        series.push((
+            "battery".into(),
+            colors::BATTERY,
+            trace.battery_power_kw.clone(),
+            "kW",
+            1,
+        ));
+    }
+    series.push((
+        "wheels".into(),
+        colors::WHEELS,
+        trace.wheel_power_kw.clone(),
+        "kW",
+        1,
+    ));
+    let brakes: Vec<f64> = trace.brake_power_kw.iter().map(|b| -b.abs()).collect();
+    let (mut lo, mut hi) = (0.0f64, 10.0f64);
+    for v in series.iter().flat_map(|s| s.2.iter()).chain(&brakes) {
+        if v.is_finite() {
+            lo = lo.min(*v);
+            hi = hi.max(*v);
+        }
+    }
+    let (lo, hi) = nice_range(lo, hi, 5);
+    let mut c = time_chart("power", "Power flow", &trace.time_s, (lo, hi), "Power (kW)");
+    c.hline(0.0, MUTED, 1.0, None);
+    c.area_fill(&trace.time_s, &brakes, 0.0, colors::BRAKES, 0.25);
+    for (label, color, values, _, _) in &series {
+        let width = if label == "wheels" { 1.2 } else { 1.4 };
+        c.line(&trace.time_s, values, color, width, None);
+        c.legend(label, color, Swatch::Line { dashed: false });
+    }
+    c.legend("friction brakes", colors::BRAKES, Swatch::Fill);
+    series.push(("brakes".into(), colors::BRAKES, brakes, "kW", 1));
+    TimePlot {
+        name: "power",
+        svg: c.finish(),
+        time_s: trace.time_s.clone(),
+        series,
+        chart: c,
+    }
+}
+
+/// Operating points over a component's efficiency map.
+#[derive(Debug, Clone)]
+pub struct MapPlot {
+    /// File-name stem for exports.
+    pub name: &'static str,
+    /// The finished SVG.
+    pub svg: String,
+    chart: Chart,
+    xs: Vec<f64>,
+    ys: Vec<f64>,
+    color: &'static str,
+    on: Vec<bool>,
+}
+
+impl MapPlot {
+    /// The operating point at sample `i`, ringed.
+    pub fn overlay(&self, i: usize) -> String {
+        let (Some(&x), Some(&y)) = (self.xs.get(i), self.ys.get(i)) else {
+            return self.chart.overlay("");
+        };
+        if !self.on.get(i).copied().unwrap_or(false) {
+            return self.chart.overlay("");
+        }
+        let a = self.chart.area;
+        let px = self.chart.x.map(x).clamp(a.x, a.right());
+        let py = self.chart.y.map(y).clamp(a.y, a.bottom());
+        let text = format!("{} rpm, {} N·m", fixed(x, 0), fixed(y, 0));
+        let tx = if px > a.x + a.w * 0.6 {
+            px - 10.0
+        } else {
+            px + 10.0
+        };
+        let anchor = if px > a.x + a.w * 0.6 { "end" } else { "start" };
+        self.chart.overlay(&format!(
+            "<circle cx=\"{0}\" cy=\"{1}\" r=\"7\" fill=\"none\" stroke=\"{INK}\" stroke-width=\"2\"/><circle cx=\"{0}\" cy=\"{1}\" r=\"3\" fill=\"{2}\"/><text x=\"{3}\" y=\"{4}\" text-anchor=\"{anchor}\" fill=\"{INK}\" paint-order=\"stroke\" stroke=\"#fff\" stroke-width=\"3\">{5}</text>",
+            n1(px),
+            n1(py),
+            self.color,
+            n1(tx),
+            n1(py - 10.0),
+            esc(&text)
+        ))
+    }
+}
+
+/// Samples `f` on an `nx` × `ny` grid; `z[i][j]` at `xs[i]`, `ys[j]`.
+fn sample_grid(
+    x: (f64, f64),
+    y: (f64, f64),
+    nx: usize,
+    ny: usize,
+    f: impl Fn(f64, f64) -> f64,
+) -> (Vec<f64>, Vec<f64>, Vec<Vec<f64>>) {
+    let xs: Vec<f64> = (0..nx)
+        .map(|i| x.0 + (x.1 - x.0) * i as f64 / (nx - 1) as f64)
+        .collect();
+    let ys: Vec<f64> = (0..ny)
+        .map(|j| y.0 + (y.1 - y.0) * j as f64 / (ny - 1) as f64)
+        .collect();
+    let z = xs
+        .iter()
+        .map(|&xv| ys.iter().map(|&yv| f(xv, yv)).collect())
+        .collect();
+    (xs, ys, z)
+}
+
+/// A heat-map PNG of a function over a data rectangle (top row = high y), `NaN` transparent.
+fn heat_png(
+    x: (f64, f64),
+    y: (f64, f64),
+    w: usize,
+    h: usize,
+    f: impl Fn(f64, f64) -> f64,
+    color: impl Fn(f64) -> [u8; 3],
+) -> String {
+    let mut rgba = Vec::with_capacity(w * h * 4);
+    for row in 0..h {
+        let yv = y.1 - (y.1 - y.0) * (row as f64 + 0.5) / h as f64;
+        for col in 0..w {
+            let xv = x.0 + (x.1 - x.0) * (col as f64 + 0.5) / w as f64;
+            let v = f(xv, yv);
+            if v.is_finite() {
+                let c = color(v);
+                rgba.extend_from_slice(&[c[0], c[1], c[2], 255]);
+            } else {
+                rgba.extend_from_slice(&[0, 0, 0, 0]);
+            }
+        }
+    }
+    png_data_url(w, h, &rgba)
+}
+
+/// Engine operating points over its efficiency contours, with the full-load (WOT) and the
+/// best-efficiency lines.
+pub fn engine_map(doc: &VehicleDoc, trace: &Trace) -> MapPlot {
+    let e = Engine::from_doc(&doc.engine);
+    let n_lo = 600.0;
+    let n_hi = rad_per_s_to_rpm(e.max_speed);
+    let wot = |n: f64| e.max_torque(rpm_to_rad_per_s(n));
+    let t_peak = (0..=120)
+        .map(|k| wot(n_lo + (n_hi - n_lo) * k as f64 / 120.0))
+        .fold(0.0, f64::max);
+    let (_, t_hi) = nice_range(0.0, t_peak * 1.08, 5);
+    let eff = |n: f64, t: f64| {
+        if t > wot(n) || t <= 0.0 {
+            f64::NAN
+        } else {
+            e.efficiency(rpm_to_rad_per_s(n), t)
+        }
+    };
+    let best = (0..=60)
+        .flat_map(|i| (0..=40).map(move |j| (i, j)))
+        .map(|(i, j)| {
+            let n = n_lo + (n_hi - n_lo) * i as f64 / 60.0;
+            eff(n, t_hi * j as f64 / 40.0)
+        })
+        .filter(|v| v.is_finite())
+        .fold(0.0, f64::max);
+    let lo_eff = 0.08;
+    let norm = move |v: f64| ((v - lo_eff) / (best - lo_eff)).clamp(0.0, 1.0);
+    let mut c = Chart::new(
+        "engine-map",
+        "Engine operating points",
+        380.0,
+        300.0,
+        (52.0, 12.0, 30.0, 42.0),
+        (n_lo, n_hi),
+        (0.0, t_hi),
+        "Engine speed (rpm)",
+        "Torque (N·m)",
+    );
+    let png = heat_png((n_lo, n_hi), (0.0, t_hi), 72, 48, eff, |v| {
+        pale_ramp(norm(v))
+    });
+    c.image(&png, (n_lo, n_hi), (0.0, t_hi), true);
+    let (xs, ys, z) = sample_grid((n_lo, n_hi), (1.0, t_hi), 56, 40, eff);
+    let levels: Vec<f64> = [0.15, 0.20, 0.24, 0.27, 0.30, 0.32, 0.34, 0.36]
+        .into_iter()
+        .filter(|l| *l < best - 0.004)
+        .collect();
+    c.contours(&xs, &ys, &z, &levels, "#4b6a88", 0.8, &|l| {
+        format!("{:.0}%", l * 100.0)
+    });
+    // Full load.
+    let wn: Vec<f64> = (0..=80)
+        .map(|k| n_lo + (n_hi - n_lo) * k as f64 / 80.0)
+        .collect();
+    let wt: Vec<f64> = wn.iter().map(|&n| wot(n)).collect();
+    c.line(&wn, &wt, INK, 2.2, None);
+    // Best efficiency for each power.
+    let (bn, bt) = best_efficiency_line(&e, n_lo, n_hi);
+    c.line(&bn, &bt, "#0b7285", 1.8, Some("6 3"));
+    let on: Vec<bool> = trace
+        .engine_on
+        .iter()
+        .zip(&trace.engine_torque_nm)
+        .map(|(o, t)| *o == 1 && *t > 0.5)
+        .collect();
+    let (px, py): (Vec<f64>, Vec<f64>) = trace
+        .engine_speed_rpm
+        .iter()
+        .zip(&trace.engine_torque_nm)
+        .zip(&on)
+        .filter(|(_, o)| **o)
+        .map(|((n, t), _)| (*n, *t))
+        .unzip();
+    c.dots(&px, &py, colors::ENGINE, 2.2, 0.45);
+    c.legend("full load", INK, Swatch::Line { dashed: false });
+    c.legend("best efficiency", "#0b7285", Swatch::Line { dashed: true });
+    c.legend("running", colors::ENGINE, Swatch::Dot);
+    MapPlot {
+        name: "engine-map",
+        svg: c.finish(),
+        chart: c,
+        xs: trace.engine_speed_rpm.clone(),
+        ys: trace.engine_torque_nm.clone(),
+        color: colors::ENGINE,
+        on,
+    }
+}
+
+/// The engine's best-efficiency line: for each power, the speed and torque of highest
+/// efficiency (rpm, N·m).
+pub fn best_efficiency_line(e: &Engine, n_lo: f64, n_hi: f64) -> (Vec<f64>, Vec<f64>) {
+    let p_max = e.peak_power_w;
+    let mut ns = Vec::new();
+    let mut ts = Vec::new();
+    for k in 1..=30 {
+        let p = p_max * k as f64 / 30.0;
+        let mut best = (0.0, f64::NAN, f64::NAN);
+        for i in 0..=200 {
+            let n = n_lo + (n_hi - n_lo) * i as f64 / 200.0;
+            let w = rpm_to_rad_per_s(n);
+            let t = p / w;
+            if t > e.max_torque(w) {
+                continue;
+            }
+            let eff = e.efficiency(w, t);
+            if eff > best.0 {
+                best = (eff, n, t);
+            }
+        }
+        if best.1.is_finite() {
+            ns.push(best.1);
+            ts.push(best.2);
+        }
+    }
+    (ns, ts)
+}
+
+/// A machine's operating points over its efficiency map and torque envelope.
+#[allow(clippy::too_many_arguments)]
+pub fn machine_map(
+    id: &'static str,
+    title: &str,
+    doc: &ElectricMachineDoc,
+    speed_rpm: &[f64],
+    torque_nm: &[f64],
+    color: &'static str,
+) -> MapPlot {
+    let m = ElectricMachine::from_doc(doc);
+    let n_max = rad_per_s_to_rpm(m.max_speed());
+    let negative = speed_rpm.iter().any(|n| *n < -0.02 * n_max);
+    let n_lo = if negative { -n_max } else { 0.0 };
+    let t_max = m.rated_torque_nm();
+    let (_, t_hi) = nice_range(0.0, t_max * 1.1, 4);
+    let envelope = |n: f64| m.max_torque(rpm_to_rad_per_s(n));
+    let eff = |n: f64, t: f64| {
+        if t.abs() > envelope(n) || n.abs() < 1.0 {
+            f64::NAN
+        } else {
+            m.efficiency(rpm_to_rad_per_s(n), t)
+        }
+    };
+    let mut c = Chart::new(
+        id,
+        title,
+        380.0,
+        300.0,
+        (52.0, 12.0, 30.0, 42.0),
+        (n_lo, n_max),
+        (-t_hi, t_hi),
+        "Machine speed (rpm)",
+        "Torque (N·m)",
+    );
+    let png = heat_png((n_lo, n_max), (-t_hi, t_hi), 72, 60, eff, |v| {
+        pale_ramp(((v - 0.6) / 0.36).clamp(0.0, 1.0))
+    });
+    c.image(&png, (n_lo, n_max), (-t_hi, t_hi), true);
+    let (xs, ys, z) = sample_grid((n_lo, n_max), (-t_hi, t_hi), 56, 48, eff);
+    c.contours(
+        &xs,
+        &ys,
+        &z,
+        &[0.7, 0.8, 0.85, 0.9, 0.93],
+        "#4b6a88",
+        0.8,
+        &|l| format!("{:.0}%", l * 100.0),
+    );
+    let wn: Vec<f64> = (0..=100)
+        .map(|k| n_lo + (n_max - n_lo) * k as f64 / 100.0)
+        .collect();
+    let up: Vec<f64> = wn.iter().map(|&n| envelope(n)).collect();
+    let down: Vec<f64> = up.iter().map(|t| -t).collect();
+    c.line(&wn, &up, INK, 2.0, None);
+    c.line(&wn, &down, INK, 2.0, None);
+    c.hline(0.0, MUTED, 0.8, None);
+    let on: Vec<bool> = speed_rpm
+        .iter()
+        .zip(torque_nm)
+        .map(|(n, t)| n.abs() > 1.0 && t.abs() > 0.5)
+        .collect();
+    let (px, py): (Vec<f64>, Vec<f64>) = speed_rpm
+        .iter()
+        .zip(torque_nm)
+        .zip(&on)
+        .filter(|(_, o)| **o)
+        .map(|((n, t), _)| (*n, *t))
+        .unzip();
+    c.dots(&px, &py, color, 2.2, 0.45);
+    c.legend("envelope", INK, Swatch::Line { dashed: false });
+    c.legend("working", color, Swatch::Dot);
+    MapPlot {
+        name: id,
+        svg: c.finish(),
+        chart: c,
+        xs: speed_rpm.to_vec(),
+        ys: torque_nm.to_vec(),
+        color,
+        on,
+    }
+}
+
+/// One slice of the energy breakdown.
+#[derive(Debug, Clone, PartialEq)]
+pub struct EnergyItem {
+    /// Label.
+    pub label: &'static str,
+    /// Energy, kJ.
+    pub kj: f64,
+    /// Share of the total, %.
+    pub pct: f64,
+    /// Colour.
+    pub color: &'static str,
+}
+
+/// Where the energy went: every positive sink as a share of the total.
+pub fn energy_items(a: &EnergyAudit) -> Vec<EnergyItem> {
+    let raw: [(&'static str, f64, &'static str); 13] = [
+        ("Engine heat and exhaust", a.engine_loss_kj, "#e8590c"),
+        ("Torque converter", a.torque_converter_loss_kj, "#f59f00"),
+        ("Transmission", a.transmission_loss_kj, "#fcc419"),
+        ("Final drive", a.final_drive_loss_kj, "#ffe066"),
+        ("Motors and inverters", a.machine_loss_kj, "#4dabf7"),
+        ("Battery heat", a.battery_loss_kj, "#8ce99a"),
+        ("Stored in the battery", -a.battery_kj, colors::BATTERY),
+        ("Accessories", a.accessory_kj, "#adb5bd"),
+        ("Friction brakes", a.brake_loss_kj, colors::BRAKES),
+        ("Aerodynamic drag", a.aero_kj, "#0b7285"),
+        ("Rolling resistance", a.rolling_kj, "#3bc9db"),
+        ("Climbing", a.grade_kj, "#99e9f2"),
+        ("Kinetic energy gained", a.kinetic_change_kj, "#c5f6fa"),
+    ];
+    let total: f64 = raw.iter().map(|r| r.1.max(0.0)).sum();
+    raw.iter()
+        .filter(|r| r.1 > 0.0005 * total)
+        .map(|&(label, kj, color)| EnergyItem {
+            label,
+            kj,
+            pct: if total > 0.0 { 100.0 * kj / total } else { 0.0 },
+            color,
+        })
+        .collect()
+}
+
+/// The energy breakdown as a stacked bar with a legend.
+pub fn energy_bar(a: &EnergyAudit) -> String {
+    let items = energy_items(a);
+    let w = TIME_W;
+    let cols = 3usize;
+    let rows = items.len().div_ceil(cols);
+    let h = 96.0 + 20.0 * rows as f64;
+    let mut s = String::new();
+    let _ = write!(
+        s,
+        "<svg xmlns=\"http://www.w3.org/2000/svg\" viewBox=\"0 0 {w} {h}\" width=\"{w}\" height=\"{h}\" font-family=\"{}\" font-size=\"12\" role=\"img\" aria-label=\"Where the energy went\">",
+        super::svg::FONT
+    );
+    let _ = write!(s, "<rect width=\"{w}\" height=\"{h}\" fill=\"#fff\"/>");
+    let _ = write!(
+        s,
+        "<text x=\"16\" y=\"18\" font-size=\"13\" font-weight=\"600\" fill=\"{INK}\">Where the energy went</text>"
+    );
+    let battery = if a.battery_kj > 0.0 {
+        format!(" + battery {} kJ", fixed(a.battery_kj, 0))
+    } else {
+        String::new()
+    };
+    let _ = write!(
+        s,
+        "<text x=\"{}\" y=\"18\" text-anchor=\"end\" font-size=\"11\" fill=\"{MUTED}\">fuel {} kJ{}; audit residual {} %</text>",
+        w - 16.0,
+        fixed(a.fuel_kj, 0),
+        esc(&battery),
+        fixed(a.residual_pct, 2)
+    );
+    let (x0, bar_w, y) = (16.0, w - 32.0, 30.0);
+    let mut x = x0;
+    for it in &items {
+        let seg = bar_w * it.pct / 100.0;
+        let _ = write!(
+            s,
+            "<rect x=\"{}\" y=\"{y}\" width=\"{}\" height=\"30\" fill=\"{}\"><title>{}: {} kJ ({} %)</title></rect>",
+            n1(x),
+            n1(seg.max(0.0)),
+            it.color,
+            esc(it.label),
+            fixed(it.kj, 0),
+            fixed(it.pct, 1)
+        );
+        if seg > 34.0 {
+            let dark = matches!(it.color, "#e8590c" | "#0b7285" | "#2b8a3e" | "#c92a2a");
+            let _ = write!(
+                s,
+                "<text x=\"{}\" y=\"{}\" text-anchor=\"middle\" font-size=\"11\" fill=\"{}\">{}%</text>",
+                n1(x + seg / 2.0),
+                y + 19.0,
+                if dark { "#fff" } else { INK },
+                fixed(it.pct, 0)
+            );
+        }
+        x += seg;
+    }
+    let col_w = bar_w / cols as f64;
+    for (k, it) in items.iter().enumerate() {
+        let cx = x0 + col_w * (k % cols) as f64;
+        let cy = 84.0 + 20.0 * (k / cols) as f64;
+        let _ = write!(
+            s,
+            "<rect x=\"{}\" y=\"{}\" width=\"11\" height=\"11\" rx=\"2\" fill=\"{}\"/><text x=\"{}\" y=\"{}\" fill=\"{INK}\">{} <tspan fill=\"{MUTED}\">{} kJ · {} %</tspan></text>",
+            n1(cx),
+            n1(cy - 10.0),
+            it.color,
+            n1(cx + 16.0),
+            n1(cy),
+            esc(it.label),
+            fixed(it.kj, 0),
+            fixed(it.pct, 1)
+        );
+    }
+    s.push_str("</svg>");
+    s
+}
+
+/// The values at the cursor: (label, value with unit).
+pub fn readouts(trace: &Trace, i: usize, arch: ArchId, units: Units) -> Vec<(String, String)> {
+    let get = |v: &Vec<f64>| v.get(i).copied().unwrap_or(f64::NAN);
+    let mut out = vec![
+        (
+            "Time".to_string(),
+            format!("{} s", fixed(get(&trace.time_s), 0)),
+        ),
+        (
+            "Speed".into(),
+            format!(
+                "{} {} (target {})",
+                fixed(units.speed(get(&trace.speed_kph)), 1),
+                units.speed_unit(),
+                fixed(units.speed(get(&trace.target_speed_kph)), 1)
+            ),
+        ),
+    ];
+    let on = trace.engine_on.get(i).copied().unwrap_or(0) == 1;
+    out.push((
+        "Engine".into(),
+        if on {
+            format!(
+                "{} rpm · {} N·m · {} kW",
+                fixed(get(&trace.engine_speed_rpm), 0),
+                fixed(get(&trace.engine_torque_nm), 0),
+                fixed(get(&trace.engine_power_kw), 1)
+            )
+        } else {
+            "off".into()
+        },
+    ));
+    out.push((
+        "Fuel rate".into(),
+        format!("{} g/s", fixed(get(&trace.fuel_rate_g_per_s), 2)),
+    ));
+    let (m, g) = machine_names(arch);
+    if arch != ArchId::Conventional {
+        let p = rpm_to_rad_per_s(get(&trace.machine_speed_rpm)) * get(&trace.machine_torque_nm)
+            / 1000.0;
+        out.push((
+            m.to_string(),
+            format!(
+                "{} rpm · {} N·m · {} kW",
+                fixed(get(&trace.machine_speed_rpm), 0),
+                fixed(get(&trace.machine_torque_nm), 0),
+                fixed(p, 1)
+            ),
+        ));
+        if let Some(g) = g {
+            let p = rpm_to_rad_per_s(get(&trace.generator_speed_rpm))
+                * get(&trace.generator_torque_nm)
+                / 1000.0;
+            out.push((
+                g.to_string(),
+                format!(
+                    "{} rpm · {} N·m · {} kW",
+                    fixed(get(&trace.generator_speed_rpm), 0),
+                    fixed(get(&trace.generator_torque_nm), 0),
+                    fixed(p, 1)
+                ),
+            ));
+            out.push((
+                "EVT mode".into(),
+                trace.mode.get(i).map_or("-".into(), |m| m.to_string()),
+            ));
+        }
+        out.push((
+            "Battery".into(),
+            format!(
+                "{} kW · SOC {}",
+                fixed(get(&trace.battery_power_kw), 1),
+                fixed(get(&trace.soc), 3)
+            ),
+        ));
+    } else {
+        out.push(("CVT ratio".into(), fixed(get(&trace.cvt_ratio), 2)));
+    }
+    out.push((
+        "Wheels".into(),
+        format!(
+            "{} kW (brakes {} kW)",
+            fixed(get(&trace.wheel_power_kw), 1),
+            fixed(get(&trace.brake_power_kw), 1)
+        ),
+    ));
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use sim_core::presets::preset;
+    use sim_core::sim::{simulate, SimOptions};
+    use sim_core::Cycle;
+
+    fn run(arch: ArchId, cycle: &str) -> (VehicleDoc, sim_core::sim::RunResult) {
+        let doc = preset(arch).expect("preset");
+        let cycle = Cycle::builtin(cycle).expect("cycle");
+        let r = simulate(
+            &doc,
+            &cycle,
+            &SimOptions {
+                record_trace: true,
+                ..Default::default()
+            },
+        )
+        .expect("run");
+        (doc, r)
+    }
+
+    #[test]
+    fn time_plots_share_one_frame_and_the_cursor_follows_the_pointer() {
+        let (_, r) = run(ArchId::OneModeEvt, "udds");
+        let tr = r.trace.as_ref().expect("trace");
+        let plots = [
+            speed_plot(tr, Units::Metric),
+            soc_plot(tr, (0.52, 0.68)),
+            power_plot(tr, ArchId::OneModeEvt),
+        ];
+        for p in &plots {
+            assert_eq!(p.chart.area, plots[0].chart.area, "{}", p.name);
+            assert_eq!(p.chart.x, plots[0].chart.x, "{}", p.name);
+            assert!(p.svg.len() < 120_000, "{}: {} bytes", p.name, p.svg.len());
+        }
+        let mid = plots[0].index_at(0.5).expect("over the data");
+        let t = tr.time_s[mid];
+        let a = plots[0].chart.area;
+        let expected = plots[0].chart.x.invert(0.5 * TIME_W);
+        assert!((t - expected).abs() <= 1.0, "{t} vs {expected} ({a:?})");
+        assert_eq!(plots[0].index_at(0.0), None);
+        let o = plots[2].overlay(mid);
+        assert!(o.contains("MG1") && o.contains("battery"), "{o}");
+    }
+
+    #[test]
+    fn soc_plot_shades_the_window_and_power_plot_names_the_machines() {
+        let (_, r) = run(ArchId::StrongCIsg, "ftp75");
+        let tr = r.trace.as_ref().expect("trace");
+        let soc = soc_plot(tr, (0.52, 0.68));
+        assert!(soc.svg.contains("window 0.52–0.68"));
+        let power = power_plot(tr, ArchId::StrongCIsg);
+        assert!(power.svg.contains(">Motor<") && !power.svg.contains("MG1"));
+    }
+
+    #[test]
+    fn maps_show_contours_full_load_and_operating_points() {
+        let (doc, r) = run(ArchId::TwoModeEvt, "udds");
+        let tr = r.trace.as_ref().expect("trace");
+        let em = engine_map(&doc, tr);
+        assert!(em.svg.contains("data:image/png;base64,"));
+        assert!(em.svg.contains("30%"), "efficiency labels");
+        assert!(em.svg.contains("<circle"), "operating points");
+        let h = doc.hybrid.as_ref().expect("hybrid");
+        let mm = machine_map(
+            "mg2-map",
+            "MG2",
+            &h.traction_machine,
+            &tr.machine_speed_rpm,
+            &tr.machine_torque_nm,
+            colors::MACHINE,
+        );
+        assert!(mm.svg.contains("90%"));
+        let running = tr
+            .engine_on
+            .iter()
+            .position(|o| *o == 1)
+            .expect("engine runs");
+        assert!(em.overlay(running).contains("rpm"));
+    }
+
+    #[test]
+    fn best_efficiency_line_stays_under_full_load() {
+        let e = Engine::from_doc(&preset(ArchId::Conventional).expect("preset").engine);
+        let (ns, ts) = best_efficiency_line(&e, 600.0, 6500.0);
+        assert!(ns.len() > 20);
+        for (n, t) in ns.iter().zip(&ts) {
+            assert!(*t <= e.max_torque(rpm_to_rad_per_s(*n)) + 1e-9);
+        }
+    }
+
+    #[test]
+    fn energy_shares_add_up_and_the_bar_lists_them() {
+        let (_, r) = run(ArchId::BIsg, "ftp75");
+        let items = energy_items(&r.summary.energy_audit);
+        let total: f64 = items.iter().map(|i| i.pct).sum();
+        assert!((total - 100.0).abs() < 0.2, "{total}");
+        assert!(items[0].label.starts_with("Engine"));
+        let svg = energy_bar(&r.summary.energy_audit);
+        assert!(svg.contains("Aerodynamic drag") && svg.contains("Friction brakes"));
+    }
+
+    #[test]
+    fn readouts_cover_every_part_of_the_powertrain() {
+        let (_, r) = run(ArchId::TwoModeEvt, "udds");
+        let tr = r.trace.as_ref().expect("trace");
+        let labels: Vec<String> = readouts(tr, 200, ArchId::TwoModeEvt, Units::Us)
+            .into_iter()
+            .map(|r| r.0)
+            .collect();
+        for l in [
+            "Speed", "Engine", "MG2", "MG1", "Battery", "Wheels", "EVT mode",
+        ] {
+            assert!(labels.iter().any(|x| x == l), "{l} missing: {labels:?}");
+        }
+        assert_eq!(nearest_index(&[0.5, 1.5, 2.5], 1.9), 1);
+        assert_eq!(nearest_index(&[0.5, 1.5, 2.5], 99.0), 2);
+    }
+}

@@ -1,0 +1,1221 @@
+//! Motor sizing on the server (`POST /optimize`): the form and the request it sends, the job
+//! states the server answers, and the pictures of a finished job: the fuel-economy surface over
+//! rated torque × speed (the paper's Fig. 5) and the Pareto front.
+
+use super::plots::colors;
+use super::svg::{
+    esc, n1, nice_range, png_data_url, viridis, Chart, Pt, Swatch, INK, MARGINS, MUTED,
+};
+use super::units::{fixed, input_text};
+use serde::Deserialize;
+use serde_json::{json, Map, Value};
+use sim_core::optimize::SizingProblem;
+use sim_core::presets::preset;
+use sim_core::ArchId;
+use std::fmt::Write;
+
+/// One of the paper's constraints as the form edits it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ConstraintInput {
+    /// Field name in the request (`t_0_96_kph_s`, ...).
+    pub key: &'static str,
+    /// Label.
+    pub label: &'static str,
+    /// `max` or `min`.
+    pub kind: &'static str,
+    /// Unit.
+    pub unit: &'static str,
+    /// Checked: the constraint applies.
+    pub enabled: bool,
+    /// Its bound, as typed.
+    pub value: String,
+}
+
+/// The sizing form, every box as typed.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SizeForm {
+    /// Hybrid architecture.
+    pub arch: ArchId,
+    /// Rated torque range, N·m.
+    pub torque: [String; 2],
+    /// Rated speed range, rpm.
+    pub speed: [String; 2],
+    /// Grid points along torque and speed.
+    pub grid: [String; 2],
+    /// `grid` or `grid+refine`.
+    pub method: String,
+    /// `mean-soc` or `charge-sustaining`.
+    pub objective: String,
+    /// The four constraints.
+    pub constraints: Vec<ConstraintInput>,
+    /// Added mass per kW above the baseline machine, kg/kW.
+    pub mass_kg_per_kw: String,
+}
+
+/// The hybrids (the conventional vehicle has no motor to size).
+pub fn sizable() -> Vec<ArchId> {
+    ArchId::ALL
+        .into_iter()
+        .filter(|a| *a != ArchId::Conventional)
+        .collect()
+}
+
+/// Largest grid points per axis the server accepts.
+pub const MAX_GRID: usize = 40;
+
+impl SizeForm {
+    /// The defaults of `arch`: bounds around its baseline machine, a 12 × 12 grid, the paper's
+    /// constraints.
+    pub fn defaults(arch: ArchId) -> SizeForm {
+        let arch = if arch == ArchId::Conventional {
+            ArchId::StrongCIsg
+        } else {
+            arch
+        };
+        let (t, n) = preset(arch)
+            .ok()
+            .and_then(|d| SizingProblem::around_baseline(d).ok())
+            .map_or(([50.0, 200.0], [6000.0, 20000.0]), |p| {
+                (p.torque_nm, p.speed_rpm)
+            });
+        let c = |key, label, kind, unit, value: f64| ConstraintInput {
+            key,
+            label,
+            kind,
+            unit,
+            enabled: true,
+            value: input_text(value, 2),
+        };
+        SizeForm {
+            arch,
+            torque: [input_text(t[0], 1), input_text(t[1], 1)],
+            speed: [input_text(n[0], 0), input_text(n[1], 0)],
+            grid: ["12".into(), "12".into()],
+            method: "grid+refine".into(),
+            objective: "mean-soc".into(),
+            constraints: vec![
+                c("t_0_96_kph_s", "0–96 km/h", "max", "s", 9.9),
+                c("t_80_129_kph_s", "80–129 km/h", "max", "s", 10.4),
+                c("top_speed_kph", "Top speed", "min", "km/h", 178.0),
+                c("peak_accel_mps2", "Peak acceleration", "min", "m/s²", 3.5),
+            ],
+            mass_kg_per_kw: "0".into(),
+        }
+    }
+
+    /// The `POST /optimize` body, or the problems by form field (`torque`, `grid`, ...).
+    /// `vehicle` holds document overrides (e.g. the mass explored), merged by the server.
+    pub fn request(&self, vehicle: Option<Value>) -> Result<Value, Vec<(String, String)>> {
+        let mut errs = Vec::new();
+        let num = |field: &str, s: &str, errs: &mut Vec<(String, String)>| -> f64 {
+            match s.trim().parse::<f64>() {
+                Ok(v) if v.is_finite() => v,
+                _ => {
+                    errs.push((field.to_string(), format!("`{s}` is not a number")));
+                    f64::NAN
+                }
+            }
+        };
+        let t = [
+            num("torque", &self.torque[0], &mut errs),
+            num("torque", &self.torque[1], &mut errs),
+        ];
+        let n = [
+            num("speed", &self.speed[0], &mut errs),
+            num("speed", &self.speed[1], &mut errs),
+        ];
+        if t[0].is_finite() && t[1].is_finite() && !(1.0 <= t[0] && t[0] < t[1] && t[1] <= 1000.0) {
+            errs.push(("torque".into(), "need 1 ≤ min < max ≤ 1000 N·m".into()));
+        }
+        if n[0].is_finite()
+            && n[1].is_finite()
+            && !(1000.0 <= n[0] && n[0] < n[1] && n[1] <= 30000.0)
+        {
+            errs.push(("speed".into(), "need 1000 ≤ min < max ≤ 30000 rpm".into()));
+        }
+        let mut grid = [0usize; 2];
+        for (slot, text) in grid.iter_mut().zip(&self.grid) {
+            match text.trim().parse::<usize>() {
+                Ok(g) if (2..=MAX_GRID).contains(&g) => *slot = g,
+                _ => errs.push((
+                    "grid".into(),
+                    format!("`{text}`: a whole number 2..={MAX_GRID}"),
+                )),
+            }
+        }
+        let mut constraints = Map::new();
+        for c in &self.constraints {
+            if c.enabled {
+                let v = num(c.key, &c.value, &mut errs);
+                constraints.insert(c.key.to_string(), json!({ c.kind: v }));
+            } else {
+                constraints.insert(c.key.to_string(), Value::Null);
+            }
+        }
+        let mass = num("mass_kg_per_kw", &self.mass_kg_per_kw, &mut errs);
+        if mass.is_finite() && !(0.0..=20.0).contains(&mass) {
+            errs.push(("mass_kg_per_kw".into(), "0..=20 kg/kW".into()));
+        }
+        if !errs.is_empty() {
+            return Err(errs);
+        }
+        let mut body = json!({
+            "arch": self.arch.as_str(),
+            "torque_nm": t,
+            "speed_rpm": n,
+            "grid": grid,
+            "method": self.method,
+            "objective": self.objective,
+            "constraints": Value::Object(constraints),
+            "mass_kg_per_kw": mass,
+        });
+        if let (Some(v), Some(obj)) = (vehicle, body.as_object_mut()) {
+            obj.insert("vehicle".into(), v);
+        }
+        Ok(body)
+    }
+}
+
+fn nan() -> f64 {
+    f64::NAN
+}
+
+/// A number that the server may have written as `null` (JSON has no NaN).
+fn nullable<'de, D: serde::Deserializer<'de>>(d: D) -> Result<f64, D::Error> {
+    Ok(Option::<f64>::deserialize(d)?.unwrap_or(f64::NAN))
+}
+
+/// Evaluations done / planned.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Deserialize)]
+pub struct JobProgress {
+    /// Done.
+    #[serde(default)]
+    pub done: u64,
+    /// Planned.
+    #[serde(default)]
+    pub total: u64,
+}
+
+impl JobProgress {
+    /// Done as a fraction, 0..1.
+    pub fn fraction(&self) -> f64 {
+        if self.total == 0 {
+            0.0
+        } else {
+            (self.done as f64 / self.total as f64).clamp(0.0, 1.0)
+        }
+    }
+}
+
+/// A job's state, as the event stream and the listings send it.
+#[derive(Debug, Clone, PartialEq, Default, Deserialize)]
+pub struct Snapshot {
+    /// `queued`, `running`, `done`, `failed`, `cancelled`.
+    #[serde(default)]
+    pub status: String,
+    /// Progress.
+    #[serde(default)]
+    pub progress: JobProgress,
+    /// Why it failed.
+    #[serde(default)]
+    pub error: Option<String>,
+}
+
+impl Snapshot {
+    /// Whether the job will not change any more.
+    pub fn is_final(&self) -> bool {
+        matches!(self.status.as_str(), "done" | "failed" | "cancelled")
+    }
+
+    /// The progress bar's text.
+    pub fn text(&self) -> String {
+        let p = &self.progress;
+        match self.status.as_str() {
+            "queued" => "waiting for a worker…".into(),
+            "running" => format!(
+                "{} of {} designs simulated ({} %)",
+                p.done,
+                p.total,
+                fixed(100.0 * p.fraction(), 0)
+            ),
+            "done" => format!("done: {} designs simulated", p.done),
+            "failed" => format!(
+                "failed: {}",
+                self.error.as_deref().unwrap_or("no reason given")
+            ),
+            "cancelled" => "cancelled".into(),
+            other => other.to_string(),
+        }
+    }
+}
+
+/// The optimum a listing shows.
+#[derive(Debug, Clone, PartialEq, Default, Deserialize)]
+pub struct OptimumSummary {
+    /// N·m.
+    #[serde(default = "nan", deserialize_with = "nullable")]
+    pub rated_torque_nm: f64,
+    /// rpm.
+    #[serde(default = "nan", deserialize_with = "nullable")]
+    pub rated_speed_rpm: f64,
+    /// kW.
+    #[serde(default = "nan", deserialize_with = "nullable")]
+    pub rated_power_kw: f64,
+    /// mpg.
+    #[serde(default = "nan", deserialize_with = "nullable")]
+    pub urban_mpg: f64,
+    /// %.
+    #[serde(default = "nan", deserialize_with = "nullable")]
+    pub urban_gain_pct: f64,
+    /// Feasible.
+    #[serde(default)]
+    pub feasible: bool,
+}
+
+/// A job in `GET /optimize`.
+#[derive(Debug, Clone, PartialEq, Default, Deserialize)]
+pub struct JobSummary {
+    /// Id.
+    pub id: String,
+    /// Architecture id.
+    #[serde(default)]
+    pub arch: String,
+    /// Status.
+    #[serde(default)]
+    pub status: String,
+    /// Progress.
+    #[serde(default)]
+    pub progress: JobProgress,
+    /// Submission time (RFC 3339).
+    #[serde(default)]
+    pub created_at: String,
+    /// Why it failed.
+    #[serde(default)]
+    pub error: Option<String>,
+    /// The optimum, when done.
+    #[serde(default)]
+    pub optimum: Option<OptimumSummary>,
+}
+
+/// One line of the past-jobs list.
+#[derive(Debug, Clone, PartialEq)]
+pub struct JobLine {
+    /// Id.
+    pub id: String,
+    /// Architecture name.
+    pub arch: String,
+    /// When (date and minute).
+    pub when: String,
+    /// Status.
+    pub status: String,
+    /// The optimum in words, when done.
+    pub outcome: String,
+}
+
+/// Parses `GET /optimize` and formats its lines.
+pub fn job_lines(json: &str) -> Result<Vec<JobLine>, String> {
+    let jobs: Vec<JobSummary> =
+        serde_json::from_str(json).map_err(|e| format!("unexpected job list: {e}"))?;
+    Ok(jobs
+        .into_iter()
+        .map(|j| {
+            let arch = ArchId::parse(&j.arch).map_or(j.arch.clone(), |a| a.name().to_string());
+            let when = j
+                .created_at
+                .get(..16)
+                .unwrap_or(&j.created_at)
+                .replace('T', " ");
+            let outcome = match (&j.optimum, j.status.as_str()) {
+                (Some(o), _) => format!(
+                    "{} N·m, {} rpm ({} kW): {} mpg{}",
+                    fixed(o.rated_torque_nm, 0),
+                    fixed(o.rated_speed_rpm, 0),
+                    fixed(o.rated_power_kw, 1),
+                    fixed(o.urban_mpg, 1),
+                    if o.feasible { "" } else { " (infeasible)" }
+                ),
+                (None, "failed") => j.error.clone().unwrap_or_default(),
+                (None, "running") => format!("{} / {}", j.progress.done, j.progress.total),
+                _ => String::new(),
+            };
+            JobLine {
+                id: j.id,
+                arch,
+                when,
+                status: j.status,
+                outcome,
+            }
+        })
+        .collect())
+}
+
+/// The performance figures of an evaluated design.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Deserialize)]
+pub struct Perf {
+    /// s.
+    #[serde(default = "nan", deserialize_with = "nullable")]
+    pub t_0_96_kph_s: f64,
+    /// s.
+    #[serde(default = "nan", deserialize_with = "nullable")]
+    pub t_80_129_kph_s: f64,
+    /// km/h.
+    #[serde(default = "nan", deserialize_with = "nullable")]
+    pub top_speed_kph: f64,
+    /// m/s².
+    #[serde(default = "nan", deserialize_with = "nullable")]
+    pub peak_accel_mps2: f64,
+}
+
+impl Perf {
+    fn get(&self, key: &str) -> f64 {
+        match key {
+            "t_0_96_kph_s" => self.t_0_96_kph_s,
+            "t_80_129_kph_s" => self.t_80_129_kph_s,
+            "top_speed_kph" => self.top_speed_kph,
+            "peak_accel_mps2" => self.peak_accel_mps2,
+            _ => f64::NAN,
+        }
+    }
+}
+
+/// One evaluated design.
+#[derive(Debug, Clone, PartialEq, Default, Deserialize)]
+pub struct Eval {
+    /// N·m.
+    #[serde(default = "nan", deserialize_with = "nullable")]
+    pub rated_torque_nm: f64,
+    /// rpm.
+    #[serde(default = "nan", deserialize_with = "nullable")]
+    pub rated_speed_rpm: f64,
+    /// kW.
+    #[serde(default = "nan", deserialize_with = "nullable")]
+    pub rated_power_kw: f64,
+    /// Vehicle mass used, kg.
+    #[serde(default = "nan", deserialize_with = "nullable")]
+    pub mass_kg: f64,
+    /// Urban label mpg.
+    #[serde(default = "nan", deserialize_with = "nullable")]
+    pub urban_mpg: f64,
+    /// The objective, mpg.
+    #[serde(default = "nan", deserialize_with = "nullable")]
+    pub objective_mpg: f64,
+    /// All constraints met.
+    #[serde(default)]
+    pub feasible: bool,
+    /// Performance.
+    #[serde(default)]
+    pub performance: Perf,
+}
+
+/// A bound.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Deserialize)]
+pub struct Bound {
+    /// Lowest allowed.
+    #[serde(default)]
+    pub min: Option<f64>,
+    /// Highest allowed.
+    #[serde(default)]
+    pub max: Option<f64>,
+}
+
+/// The problem a job solved.
+#[derive(Debug, Clone, PartialEq, Default, Deserialize)]
+pub struct Problem {
+    /// N·m.
+    #[serde(default)]
+    pub torque_nm: [f64; 2],
+    /// rpm.
+    #[serde(default)]
+    pub speed_rpm: [f64; 2],
+    /// Grid.
+    #[serde(default)]
+    pub grid: [usize; 2],
+    /// Constraints in force (`null` = removed).
+    #[serde(default)]
+    pub constraints: std::collections::BTreeMap<String, Option<Bound>>,
+}
+
+/// The paper's optimum.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Deserialize)]
+pub struct PaperSizing {
+    /// N·m.
+    #[serde(default = "nan", deserialize_with = "nullable")]
+    pub rated_torque_nm: f64,
+    /// rpm.
+    #[serde(default = "nan", deserialize_with = "nullable")]
+    pub rated_speed_rpm: f64,
+    /// mpg.
+    #[serde(default = "nan", deserialize_with = "nullable")]
+    pub urban_mpg: f64,
+}
+
+/// A finished job's result.
+#[derive(Debug, Clone, PartialEq, Default, Deserialize)]
+pub struct Report {
+    /// Architecture id.
+    #[serde(default)]
+    pub arch: String,
+    /// The optimum.
+    pub optimum: Eval,
+    /// The architecture's baseline machine.
+    #[serde(default)]
+    pub baseline: Option<Eval>,
+    /// The paper's Table 2 optimum.
+    #[serde(default)]
+    pub paper: Option<PaperSizing>,
+    /// Constraints near their bound at the optimum.
+    #[serde(default)]
+    pub binding_constraints: Vec<String>,
+    /// Designs simulated.
+    #[serde(default)]
+    pub simulations: usize,
+    /// Wall time, s.
+    #[serde(default)]
+    pub elapsed_s: f64,
+    /// The problem.
+    #[serde(default)]
+    pub problem: Problem,
+    /// Every grid design, torque-major.
+    #[serde(default)]
+    pub surface: Vec<Eval>,
+    /// Non-dominated designs.
+    #[serde(default)]
+    pub pareto: Vec<Eval>,
+}
+
+/// `GET /optimize/{id}`: the job's state and, when done, its result.
+#[derive(Debug, Clone, PartialEq, Default, Deserialize)]
+pub struct JobView {
+    /// Id.
+    #[serde(default)]
+    pub id: String,
+    /// Architecture id.
+    #[serde(default)]
+    pub arch: String,
+    /// Status.
+    #[serde(default)]
+    pub status: String,
+    /// Progress.
+    #[serde(default)]
+    pub progress: JobProgress,
+    /// Why it failed.
+    #[serde(default)]
+    pub error: Option<String>,
+    /// The request as submitted.
+    #[serde(default)]
+    pub request: Value,
+    /// The result.
+    #[serde(default)]
+    pub result: Option<Report>,
+}
+
+impl JobView {
+    /// Parses the server's answer.
+    pub fn parse(json: &str) -> Result<JobView, String> {
+        serde_json::from_str(json).map_err(|e| format!("unexpected job answer: {e}"))
+    }
+
+    /// Its snapshot (for the progress bar).
+    pub fn snapshot(&self) -> Snapshot {
+        Snapshot {
+            status: self.status.clone(),
+            progress: self.progress,
+            error: self.error.clone(),
+        }
+    }
+}
+
+/// A design picked on a plot, to load into Explore.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Pick {
+    /// N·m.
+    pub rated_torque_nm: f64,
+    /// rpm.
+    pub rated_speed_rpm: f64,
+    /// Vehicle mass the job used for it, kg.
+    pub mass_kg: f64,
+}
+
+impl From<&Eval> for Pick {
+    fn from(e: &Eval) -> Pick {
+        Pick {
+            rated_torque_nm: e.rated_torque_nm,
+            rated_speed_rpm: e.rated_speed_rpm,
+            mass_kg: e.mass_kg,
+        }
+    }
+}
+
+/// A finished plot with the designs a click can pick.
+#[derive(Debug, Clone)]
+pub struct Pickable {
+    /// The SVG.
+    pub svg: String,
+    chart: Chart,
+    /// (data x, data y, design)
+    points: Vec<(f64, f64, Pick)>,
+}
+
+impl Pickable {
+    /// The design nearest a click at `(fx, fy)` (fractions of the plot's box), within 6 % of the
+    /// plot's size.
+    pub fn pick(&self, fx: f64, fy: f64) -> Option<Pick> {
+        let (px, py) = (fx * self.chart.width, fy * self.chart.height);
+        let a = self.chart.area;
+        let mut best: Option<(f64, Pick)> = None;
+        for (x, y, p) in &self.points {
+            let dx = (self.chart.x.map(*x) - px) / a.w;
+            let dy = (self.chart.y.map(*y) - py) / a.h;
+            let d = (dx * dx + dy * dy).sqrt();
+            if d < 0.06 && best.is_none_or(|(bd, _)| d < bd) {
+                best = Some((d, *p));
+            }
+        }
+        best.map(|(_, p)| p)
+    }
+}
+
+/// A constraint's margin at a design: positive when met, relative to its bound.
+fn margin(perf: &Perf, key: &str, b: &Bound) -> f64 {
+    let v = perf.get(key);
+    match (b.min, b.max) {
+        (_, Some(max)) => (max - v) / max.abs().max(1e-9),
+        (Some(min), None) => (v - min) / min.abs().max(1e-9),
+        _ => f64::NAN,
+    }
+}
+
+fn constraint_label(key: &str, b: &Bound) -> String {
+    let name = match key {
+        "t_0_96_kph_s" => "0–96",
+        "t_80_129_kph_s" => "80–129",
+        "top_speed_kph" => "top speed",
+        "peak_accel_mps2" => "peak accel.",
+        other => other,
+    };
+    match (b.min, b.max) {
+        (_, Some(m)) => format!("{name} ≤ {}", input_text(m, 2)),
+        (Some(m), None) => format!("{name} ≥ {}", input_text(m, 2)),
+        _ => name.to_string(),
+    }
+}
+
+const CONSTRAINT_COLORS: [&str; 4] = ["#e03131", "#f08c00", "#9c36b5", "#1c7ed6"];
+
+/// The urban fuel economy over rated speed × torque: a heat map with contour lines, the
+/// infeasible designs hatched, each constraint's boundary, and the optimum, the baseline and the
+/// paper's optimum marked.
+pub fn heatmap(report: &Report) -> Option<Pickable> {
+    let s = &report.surface;
+    if s.len() < 4 {
+        return None;
+    }
+    let mut torques: Vec<f64> = s.iter().map(|e| e.rated_torque_nm).collect();
+    let mut speeds: Vec<f64> = s.iter().map(|e| e.rated_speed_rpm).collect();
+    let dedup = |v: &mut Vec<f64>| {
+        v.sort_by(f64::total_cmp);
+        v.dedup_by(|a, b| (*a - *b).abs() < 1e-6 * b.abs().max(1.0));
+    };
+    dedup(&mut torques);
+    dedup(&mut speeds);
+    let (nt, ns) = (torques.len(), speeds.len());
+    if nt < 2 || ns < 2 {
+        return None;
+    }
+    let idx = |v: &[f64], x: f64| {
+        v.iter()
+            .position(|a| (a - x).abs() < 1e-6 * x.abs().max(1.0))
+            .unwrap_or(0)
+    };
+    // z[i_speed][j_torque]
+    let mut mpg = vec![vec![f64::NAN; nt]; ns];
+    let mut cell: Vec<Vec<Option<&Eval>>> = vec![vec![None; nt]; ns];
+    for e in s {
+        let (i, j) = (
+            idx(&speeds, e.rated_speed_rpm),
+            idx(&torques, e.rated_torque_nm),
+        );
+        mpg[i][j] = e.objective_mpg;
+        cell[i][j] = Some(e);
+    }
+    let finite = || mpg.iter().flatten().copied().filter(|v| v.is_finite());
+    let lo = finite().fold(f64::INFINITY, f64::min);
+    let hi = finite().fold(f64::NEG_INFINITY, f64::max);
+    if !lo.is_finite() {
+        return None;
+    }
+    let (x0, x1) = (speeds[0], speeds[ns - 1]);
+    let (y0, y1) = (torques[0], torques[nt - 1]);
+    let mut c = Chart::new(
+        "heatmap",
+        "Urban fuel economy over the motor's rating",
+        560.0,
+        400.0,
+        (64.0, 92.0, 30.0, 46.0),
+        (x0, x1),
+        (y0, y1),
+        "Rated speed (rpm)",
+        "Rated torque (N·m)",
+    );
+    // Smooth background: bilinear in the grid, drawn as a small PNG.
+    let (w, h) = (4 * (ns - 1) + 1, 4 * (nt - 1) + 1);
+    let mut rgba = Vec::with_capacity(w * h * 4);
+    let norm = |v: f64| if hi > lo { (v - lo) / (hi - lo) } else { 0.5 };
+    for row in 0..h {
+        let fy = (h - 1 - row) as f64 / (h - 1) as f64 * (nt - 1) as f64;
+        for col in 0..w {
+            let fx = col as f64 / (w - 1) as f64 * (ns - 1) as f64;
+            let v = bilinear(&mpg, fx, fy);
+            if v.is_finite() {
+                let k = viridis(norm(v));
+                rgba.extend_from_slice(&[k[0], k[1], k[2], 255]);
+            } else {
+                rgba.extend_from_slice(&[0, 0, 0, 0]);
+            }
+        }
+    }
+    // The image's pixel centres sit on the grid: stretch it half a pixel beyond the ends.
+    let (hx, hy) = (
+        0.5 * (x1 - x0) / (w - 1) as f64,
+        0.5 * (y1 - y0) / (h - 1) as f64,
+    );
+    c.image(
+        &png_data_url(w, h, &rgba),
+        (x0 - hx, x1 + hx),
+        (y0 - hy, y1 + hy),
+        true,
+    );
+    // Contours of mpg.
+    let step = super::svg::nice_step(hi - lo, 6);
+    let mut levels = Vec::new();
+    let mut l = (lo / step).ceil() * step;
+    while l < hi {
+        levels.push(l);
+        l += step;
+    }
+    c.contours(&speeds, &torques, &mpg, &levels, "#ffffff", 1.0, &|l| {
+        input_text(l, 1)
+    });
+    // Infeasible designs hatched (each grid point's cell).
+    let (dx, dy) = ((x1 - x0) / (ns - 1) as f64, (y1 - y0) / (nt - 1) as f64);
+    let mut hatch = String::from(
+        "<defs><pattern id=\"hatch\" width=\"7\" height=\"7\" patternUnits=\"userSpaceOnUse\" patternTransform=\"rotate(45)\"><rect width=\"7\" height=\"7\" fill=\"#ffffff\" fill-opacity=\"0.35\"/><line x1=\"0\" y1=\"0\" x2=\"0\" y2=\"7\" stroke=\"#1d2733\" stroke-width=\"2.2\" stroke-opacity=\"0.55\"/></pattern></defs>",
+    );
+    let mut any_infeasible = false;
+    for (i, col) in cell.iter().enumerate() {
+        for (j, e) in col.iter().enumerate() {
+            if let Some(e) = e {
+                if !e.feasible {
+                    any_infeasible = true;
+                    let xa = c.x.map((speeds[i] - dx / 2.0).max(x0));
+                    let xb = c.x.map((speeds[i] + dx / 2.0).min(x1));
+                    let ya = c.y.map((torques[j] + dy / 2.0).min(y1));
+                    let yb = c.y.map((torques[j] - dy / 2.0).max(y0));
+                    let _ = write!(
+                        hatch,
+                        "<rect x=\"{}\" y=\"{}\" width=\"{}\" height=\"{}\" fill=\"url(#hatch)\"/>",
+                        n1(xa),
+                        n1(ya),
+                        n1(xb - xa + 0.5),
+                        n1(yb - ya + 0.5)
+                    );
+                }
+            }
+        }
+    }
+    c.raw(&hatch);
+    // Constraint boundaries.
+    let mut k = 0;
+    for (key, bound) in &report.problem.constraints {
+        let Some(b) = bound else { continue };
+        let z: Vec<Vec<f64>> = cell
+            .iter()
+            .map(|col| {
+                col.iter()
+                    .map(|e| e.map_or(f64::NAN, |e| margin(&e.performance, key, b)))
+                    .collect()
+            })
+            .collect();
+        let color = CONSTRAINT_COLORS[k % CONSTRAINT_COLORS.len()];
+        k += 1;
+        let segs = super::svg::marching_squares(&speeds, &torques, &z, 0.0);
+        if segs.is_empty() {
+            continue;
+        }
+        let mut d = String::new();
+        for ((ax, ay), (bx, by)) in &segs {
+            let _ = write!(
+                d,
+                "M{} {}L{} {}",
+                n1(c.x.map(*ax)),
+                n1(c.y.map(*ay)),
+                n1(c.x.map(*bx)),
+                n1(c.y.map(*by))
+            );
+        }
+        c.raw(&format!(
+            "<path d=\"{d}\" fill=\"none\" stroke=\"{color}\" stroke-width=\"2.5\" stroke-dasharray=\"7 4\"/>"
+        ));
+        c.legend(
+            &constraint_label(key, b),
+            color,
+            Swatch::Line { dashed: true },
+        );
+    }
+    // Markers.
+    let mut points: Vec<(f64, f64, Pick)> = s
+        .iter()
+        .map(|e| (e.rated_speed_rpm, e.rated_torque_nm, Pick::from(e)))
+        .collect();
+    if let Some(b) = &report.baseline {
+        marker(
+            &mut c,
+            b.rated_speed_rpm,
+            b.rated_torque_nm,
+            "circle",
+            "baseline",
+        );
+        points.push((b.rated_speed_rpm, b.rated_torque_nm, Pick::from(b)));
+    }
+    if let Some(p) = &report.paper {
+        marker(
+            &mut c,
+            p.rated_speed_rpm,
+            p.rated_torque_nm,
+            "diamond",
+            "paper",
+        );
+    }
+    let o = &report.optimum;
+    marker(
+        &mut c,
+        o.rated_speed_rpm,
+        o.rated_torque_nm,
+        "star",
+        "optimum",
+    );
+    points.push((o.rated_speed_rpm, o.rated_torque_nm, Pick::from(o)));
+    // Colour bar on the right.
+    let a = c.area;
+    let bar_x = a.right() + 16.0;
+    let mut bar = String::new();
+    let steps = 24;
+    for q in 0..steps {
+        let t = q as f64 / (steps - 1) as f64;
+        let k = viridis(t);
+        let y = a.bottom() - a.h * (q + 1) as f64 / steps as f64;
+        let _ = write!(
+            bar,
+            "<rect x=\"{}\" y=\"{}\" width=\"14\" height=\"{}\" fill=\"{}\"/>",
+            n1(bar_x),
+            n1(y),
+            n1(a.h / steps as f64 + 0.6),
+            super::svg::hex(k)
+        );
+    }
+    let _ = write!(
+        bar,
+        "<text x=\"{}\" y=\"{}\" font-size=\"11\" fill=\"{MUTED}\">{}</text><text x=\"{}\" y=\"{}\" font-size=\"11\" fill=\"{MUTED}\">{}</text><text transform=\"translate({} {}) rotate(90)\" text-anchor=\"middle\" font-size=\"11\" fill=\"{INK}\">urban mpg</text>",
+        n1(bar_x + 18.0),
+        n1(a.y + 9.0),
+        fixed(hi, 1),
+        n1(bar_x + 18.0),
+        n1(a.bottom()),
+        fixed(lo, 1),
+        n1(bar_x + 62.0),
+        n1(a.y + a.h / 2.0)
+    );
+    if any_infeasible {
+        let _ = write!(
+            bar,
+            "<rect x=\"{}\" y=\"{}\" width=\"14\" height=\"14\" fill=\"url(#hatch)\" stroke=\"{MUTED}\"/><text x=\"{}\" y=\"{}\" font-size=\"11\" fill=\"{INK}\">fails a</text><text x=\"{}\" y=\"{}\" font-size=\"11\" fill=\"{INK}\">constraint</text>",
+            n1(bar_x - 8.0),
+            n1(a.bottom() + 10.0),
+            n1(bar_x + 10.0),
+            n1(a.bottom() + 20.0),
+            n1(bar_x + 10.0),
+            n1(a.bottom() + 32.0)
+        );
+    }
+    c.raw_over(&bar);
+    c.legend("optimum", "#ffd43b", Swatch::Dot);
+    Some(Pickable {
+        svg: c.finish(),
+        chart: c,
+        points,
+    })
+}
+
+fn marker(c: &mut Chart, x: f64, y: f64, shape: &str, label: &str) {
+    let (px, py) = (c.x.map(x), c.y.map(y));
+    let mut s = String::new();
+    match shape {
+        "star" => {
+            let pts: Vec<Pt> = (0..10)
+                .map(|k| {
+                    let r = if k % 2 == 0 { 10.0 } else { 4.2 };
+                    let a = std::f64::consts::PI * (k as f64 / 5.0 - 0.5);
+                    (px + r * a.cos(), py + r * a.sin())
+                })
+                .collect();
+            let p: Vec<String> = pts
+                .iter()
+                .map(|(a, b)| format!("{},{}", n1(*a), n1(*b)))
+                .collect();
+            let _ = write!(
+                s,
+                "<polygon points=\"{}\" fill=\"#ffd43b\" stroke=\"{INK}\" stroke-width=\"1.5\"/>",
+                p.join(" ")
+            );
+        }
+        "diamond" => {
+            let _ = write!(
+                s,
+                "<polygon points=\"{},{} {},{} {},{} {},{}\" fill=\"#fff\" stroke=\"{INK}\" stroke-width=\"1.5\"/>",
+                n1(px),
+                n1(py - 7.0),
+                n1(px + 7.0),
+                n1(py),
+                n1(px),
+                n1(py + 7.0),
+                n1(px - 7.0),
+                n1(py)
+            );
+        }
+        _ => {
+            let _ = write!(
+                s,
+                "<circle cx=\"{}\" cy=\"{}\" r=\"6\" fill=\"#fff\" stroke=\"{INK}\" stroke-width=\"2\"/>",
+                n1(px),
+                n1(py)
+            );
+        }
+    }
+    let _ = write!(
+        s,
+        "<text x=\"{}\" y=\"{}\" font-size=\"11\" font-weight=\"600\" fill=\"{INK}\" paint-order=\"stroke\" stroke=\"#fff\" stroke-width=\"3\">{}</text>",
+        n1(px + 11.0),
+        n1(py - 8.0),
+        esc(label)
+    );
+    c.raw(&s);
+}
+
+/// Bilinear interpolation in `z[i][j]` at fractional indices; NaN if a corner is missing.
+fn bilinear(z: &[Vec<f64>], fx: f64, fy: f64) -> f64 {
+    let ni = z.len();
+    let nj = z.first().map_or(0, Vec::len);
+    if ni == 0 || nj == 0 {
+        return f64::NAN;
+    }
+    let i = (fx.floor() as usize).min(ni.saturating_sub(2));
+    let j = (fy.floor() as usize).min(nj.saturating_sub(2));
+    let (tx, ty) = (fx - i as f64, fy - j as f64);
+    let g = |a: usize, b: usize| z.get(a).and_then(|c| c.get(b)).copied().unwrap_or(f64::NAN);
+    let (a, b, c, d) = (g(i, j), g(i + 1, j), g(i, j + 1), g(i + 1, j + 1));
+    (1.0 - tx) * (1.0 - ty) * a + tx * (1.0 - ty) * b + (1.0 - tx) * ty * c + tx * ty * d
+}
+
+/// The Pareto front: urban mpg against 0-96 km/h time for every design, the non-dominated ones
+/// joined, the optimum marked.
+pub fn pareto_plot(report: &Report) -> Option<Pickable> {
+    let all: Vec<&Eval> = report
+        .surface
+        .iter()
+        .chain(&report.pareto)
+        .filter(|e| e.performance.t_0_96_kph_s.is_finite() && e.urban_mpg.is_finite())
+        .collect();
+    if all.is_empty() {
+        return None;
+    }
+    let (mut tx0, mut tx1, mut my0, mut my1) = (f64::MAX, f64::MIN, f64::MAX, f64::MIN);
+    for e in &all {
+        tx0 = tx0.min(e.performance.t_0_96_kph_s);
+        tx1 = tx1.max(e.performance.t_0_96_kph_s);
+        my0 = my0.min(e.urban_mpg);
+        my1 = my1.max(e.urban_mpg);
+    }
+    let (tx0, tx1) = nice_range(tx0, tx1, 5);
+    let (my0, my1) = nice_range(my0, my1, 5);
+    let mut c = Chart::new(
+        "pareto",
+        "Pareto front: fuel economy against acceleration",
+        560.0,
+        340.0,
+        MARGINS,
+        (tx0, tx1),
+        (my0, my1),
+        "0–96 km/h time (s)",
+        "Urban fuel economy (mpg)",
+    );
+    if let Some(Some(b)) = report.problem.constraints.get("t_0_96_kph_s") {
+        if let Some(max) = b.max {
+            let (px, a) = (n1(c.x.map(max)), c.area);
+            c.raw(&format!(
+                "<rect x=\"{px}\" y=\"{}\" width=\"{}\" height=\"{}\" fill=\"#e03131\" fill-opacity=\"0.06\"/><line x1=\"{px}\" y1=\"{}\" x2=\"{px}\" y2=\"{}\" stroke=\"#e03131\" stroke-dasharray=\"6 4\"/>",
+                n1(a.y),
+                n1((a.right() - c.x.map(max)).max(0.0)),
+                n1(a.h),
+                n1(a.y),
+                n1(a.bottom())
+            ));
+            c.legend(
+                &format!("0–96 ≤ {max} s"),
+                "#e03131",
+                Swatch::Line { dashed: true },
+            );
+        }
+    }
+    let (fx, fy): (Vec<f64>, Vec<f64>) = report
+        .surface
+        .iter()
+        .filter(|e| e.feasible)
+        .map(|e| (e.performance.t_0_96_kph_s, e.urban_mpg))
+        .unzip();
+    let (ix, iy): (Vec<f64>, Vec<f64>) = report
+        .surface
+        .iter()
+        .filter(|e| !e.feasible)
+        .map(|e| (e.performance.t_0_96_kph_s, e.urban_mpg))
+        .unzip();
+    c.dots(&ix, &iy, "#adb5bd", 3.0, 0.8);
+    c.dots(&fx, &fy, "#5c7cfa", 3.0, 0.7);
+    let mut front: Vec<&Eval> = report.pareto.iter().collect();
+    front.sort_by(|a, b| {
+        a.performance
+            .t_0_96_kph_s
+            .total_cmp(&b.performance.t_0_96_kph_s)
+    });
+    let px: Vec<f64> = front.iter().map(|e| e.performance.t_0_96_kph_s).collect();
+    let py: Vec<f64> = front.iter().map(|e| e.urban_mpg).collect();
+    c.line(&px, &py, colors::ACHIEVED, 2.0, None);
+    c.dots(&px, &py, colors::ACHIEVED, 4.0, 1.0);
+    let o = &report.optimum;
+    marker(
+        &mut c,
+        o.performance.t_0_96_kph_s,
+        o.urban_mpg,
+        "star",
+        "optimum",
+    );
+    c.legend("feasible", "#5c7cfa", Swatch::Dot);
+    c.legend("infeasible", "#adb5bd", Swatch::Dot);
+    c.legend(
+        "Pareto front",
+        colors::ACHIEVED,
+        Swatch::Line { dashed: false },
+    );
+    let points = all
+        .iter()
+        .map(|e| (e.performance.t_0_96_kph_s, e.urban_mpg, Pick::from(*e)))
+        .chain(std::iter::once((
+            o.performance.t_0_96_kph_s,
+            o.urban_mpg,
+            Pick::from(o),
+        )))
+        .collect();
+    Some(Pickable {
+        svg: c.finish(),
+        chart: c,
+        points,
+    })
+}
+
+/// The result in words: (label, value).
+pub fn summary(report: &Report) -> Vec<(String, String)> {
+    let o = &report.optimum;
+    let mut v = vec![
+        (
+            "Optimum".to_string(),
+            format!(
+                "{} N·m, {} rpm ({} kW)",
+                fixed(o.rated_torque_nm, 0),
+                fixed(o.rated_speed_rpm, 0),
+                fixed(o.rated_power_kw, 1)
+            ),
+        ),
+        (
+            "Urban fuel economy".into(),
+            format!(
+                "{} mpg{}",
+                fixed(o.urban_mpg, 2),
+                if o.feasible {
+                    ""
+                } else {
+                    " (no feasible design)"
+                }
+            ),
+        ),
+        (
+            "0–96 km/h".into(),
+            format!("{} s", fixed(o.performance.t_0_96_kph_s, 2)),
+        ),
+    ];
+    if let Some(b) = &report.baseline {
+        v.push((
+            "Baseline machine".into(),
+            format!(
+                "{} N·m, {} rpm: {} mpg",
+                fixed(b.rated_torque_nm, 0),
+                fixed(b.rated_speed_rpm, 0),
+                fixed(b.urban_mpg, 2)
+            ),
+        ));
+    }
+    if let Some(p) = &report.paper {
+        v.push((
+            "Paper (Table 2)".into(),
+            format!(
+                "{} N·m, {} rpm: {} mpg",
+                fixed(p.rated_torque_nm, 0),
+                fixed(p.rated_speed_rpm, 0),
+                fixed(p.urban_mpg, 1)
+            ),
+        ));
+    }
+    if !report.binding_constraints.is_empty() {
+        v.push((
+            "Binding constraints".into(),
+            report.binding_constraints.join(", "),
+        ));
+    }
+    v.push((
+        "Work".into(),
+        format!(
+            "{} designs in {} s on the server",
+            report.simulations,
+            fixed(report.elapsed_s, 1)
+        ),
+    ));
+    v
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use sim_core::optimize::{run, sequential, SearchMethod};
+
+    #[test]
+    fn the_form_builds_the_request_the_server_expects() {
+        let mut f = SizeForm::defaults(ArchId::OneModeEvt);
+        f.grid = ["2".into(), "3".into()];
+        f.method = "grid".into();
+        f.constraints[3].enabled = false;
+        let body = f
+            .request(Some(json!({"mass_kg": 1800.0})))
+            .expect("valid form");
+        assert_eq!(body["arch"], "one-mode-evt");
+        assert_eq!(body["grid"], json!([2, 3]));
+        assert_eq!(body["constraints"]["t_0_96_kph_s"], json!({"max": 9.9}));
+        assert_eq!(body["constraints"]["peak_accel_mps2"], Value::Null);
+        assert_eq!(body["vehicle"]["mass_kg"], 1800.0);
+        f.grid[0] = "1".into();
+        f.torque = ["200".into(), "100".into()];
+        let errs = f.request(None).expect_err("bad grid and torque");
+        let fields: Vec<&str> = errs.iter().map(|e| e.0.as_str()).collect();
+        assert!(
+            fields.contains(&"grid") && fields.contains(&"torque"),
+            "{errs:?}"
+        );
+        // The conventional vehicle has nothing to size.
+        assert_eq!(
+            SizeForm::defaults(ArchId::Conventional).arch,
+            ArchId::StrongCIsg
+        );
+        assert_eq!(sizable().len(), 5);
+    }
+
+    #[test]
+    fn job_states_and_listings_parse() {
+        let s: Snapshot =
+            serde_json::from_str(r#"{"status":"running","progress":{"done":3,"total":12}}"#)
+                .expect("snapshot");
+        assert!(!s.is_final());
+        assert_eq!(s.text(), "3 of 12 designs simulated (25 %)");
+        let lines = job_lines(
+            r#"[{"id":"a1","arch":"b-isg","status":"done","progress":{"done":4,"total":4},
+                "created_at":"2026-12-13T14:05:09Z","attempts":1,
+                "optimum":{"rated_torque_nm":84,"rated_speed_rpm":13000,"rated_power_kw":6.1,
+                "urban_mpg":25.5,"urban_gain_pct":14,"feasible":true,"baseline_urban_mpg":25}}]"#,
+        )
+        .expect("list");
+        assert_eq!(lines[0].when, "2026-12-13 14:05");
+        assert!(
+            lines[0].outcome.contains("25.5 mpg"),
+            "{}",
+            lines[0].outcome
+        );
+        assert!(job_lines("{}").is_err());
+    }
+
+    /// A real (small) sizing result, serialized as the server stores it.
+    fn small_report() -> Report {
+        let doc = preset(ArchId::StrongCIsg).expect("preset");
+        let mut p = SizingProblem::around_baseline(doc).expect("problem");
+        p.grid = [3, 3];
+        p.method = SearchMethod::Grid;
+        let mut eval = sequential(&p);
+        let r = run(&p, &mut eval, &mut |_| true, None).expect("sizing");
+        let value = json!({
+            "arch": r.arch,
+            "optimum": r.optimum,
+            "baseline": r.baseline,
+            "binding_constraints": r.binding_constraints,
+            "simulations": r.simulations,
+            "elapsed_s": 1.5,
+            "problem": {"torque_nm": p.torque_nm, "speed_rpm": p.speed_rpm, "grid": p.grid,
+                        "constraints": p.constraints},
+            "surface": r.surface,
+            "pareto": r.pareto,
+        });
+        serde_json::from_value(value).expect("report parses")
+    }
+
+    #[test]
+    fn a_finished_job_draws_its_surface_and_front_and_clicks_pick_designs() {
+        let report = small_report();
+        assert_eq!(report.surface.len(), 9);
+        let hm = heatmap(&report).expect("heat map");
+        assert!(hm.svg.contains("data:image/png"));
+        assert!(hm.svg.contains("optimum") && hm.svg.contains("baseline"));
+        // A click right on the optimum picks it.
+        let o = &report.optimum;
+        let fx = hm.chart.x.map(o.rated_speed_rpm) / hm.chart.width;
+        let fy = hm.chart.y.map(o.rated_torque_nm) / hm.chart.height;
+        let pick = hm.pick(fx, fy).expect("a design");
+        assert!((pick.rated_torque_nm - o.rated_torque_nm).abs() < 1e-9);
+        assert!(hm.pick(0.0, 0.0).is_none());
+        let pp = pareto_plot(&report).expect("pareto");
+        assert!(pp.svg.contains("Pareto front"));
+        let lines = summary(&report);
+        assert!(lines[0].1.contains("N·m"));
+    }
+
+    #[test]
+    fn constraints_draw_a_boundary_where_feasibility_changes() {
+        let mut report = small_report();
+        // Force a boundary: a 0-96 bound between the surface's extremes.
+        let t: Vec<f64> = report
+            .surface
+            .iter()
+            .map(|e| e.performance.t_0_96_kph_s)
+            .collect();
+        let mid = 0.5
+            * (t.iter().copied().fold(f64::MAX, f64::min)
+                + t.iter().copied().fold(f64::MIN, f64::max));
+        report.problem.constraints.insert(
+            "t_0_96_kph_s".into(),
+            Some(Bound {
+                min: None,
+                max: Some(mid),
+            }),
+        );
+        for e in &mut report.surface {
+            e.feasible = e.performance.t_0_96_kph_s <= mid;
+        }
+        let hm = heatmap(&report).expect("heat map");
+        assert!(hm.svg.contains("url(#hatch)"));
+        assert!(hm.svg.contains("0–96 ≤"), "boundary legend");
+        assert!((bilinear(&[vec![0.0, 1.0], vec![2.0, 3.0]], 0.5, 0.5) - 1.5).abs() < 1e-12);
+    }
+}
