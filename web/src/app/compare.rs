@@ -83,7 +83,10 @@ pub fn Compare(ctx: Ctx, active: Signal<bool>) -> impl IntoView {
                                                         Some(v) => view! {
                                                             <td class="num strong">
                                                                 {v}
-                                                                {c.gain.map(|g| view! { <small class="gain">{g}</small> })}
+                                                                {c.gain.map(|g| {
+                                                                    let negative = g.starts_with('−');
+                                                                    view! { <small class="gain" class:negative=negative>{g}</small> }
+                                                                })}
                                                             </td>
                                                         }
                                                             .into_any(),

@@ -9,8 +9,8 @@ use crate::view_model::figures::{
 };
 use crate::view_model::params::{Group, Param};
 use crate::view_model::plots::{
-    colors, energy_bar, engine_map, machine_map, machine_names, power_plot, readouts, soc_plot,
-    speed_plot, MapPlot, TimePlot,
+    busiest_index, colors, energy_bar, engine_map, machine_map, machine_names, power_plot,
+    readouts, soc_plot, speed_plot, MapPlot, TimePlot,
 };
 use crate::view_model::state::{Config, CUSTOM_CYCLE};
 use crate::view_model::units::{duration_text, input_text, Units};
@@ -37,6 +37,7 @@ struct Explored {
     generator: Option<MapPlot>,
     energy: Arc<String>,
     samples: usize,
+    busiest: usize,
 }
 
 /// How long the last update took.
@@ -79,6 +80,7 @@ fn explore(config: &Config, doc: VehicleDoc, run: RunResult, cycle_name: &str) -
         })
     });
     Explored {
+        busiest: busiest_index(&trace),
         view: run_view(cycle_name, &run.summary, hybrid.is_some(), units),
         speed: speed_plot(&trace, units),
         power: power_plot(&trace, config.arch),
@@ -149,12 +151,14 @@ pub fn Explore(ctx: Ctx) -> impl IntoView {
         let t_plots = browser::now_ms();
         let explored = explore(&config, doc.clone(), run, &cycle.name);
         let t_done = browser::now_ms();
-        let n = explored.samples;
+        let (n, busiest) = (explored.samples, explored.busiest);
         problems.set(Problems::default());
         out.set(Some(Arc::new(explored)));
+        // The same instant across runs, so a change shows at one moment; the busiest moment
+        // at first.
         cursor.update(|c| {
             if *c >= n || *c == 0 {
-                *c = n / 3;
+                *c = busiest;
             }
         });
         timing.set(Timing {
@@ -162,61 +166,58 @@ pub fn Explore(ctx: Ctx) -> impl IntoView {
             plots_ms: t_done - t_plots,
             redraw_ms: None,
         });
-        // Input-to-redraw: after the DOM update (microtasks), the next frame and its paint.
-        request_animation_frame(move || {
-            set_timeout(
-                move || {
-                    let ms = browser::now_ms() - t0;
-                    timing.update(|t| t.redraw_ms = Some(ms));
-                },
-                Duration::ZERO,
-            );
-        });
         // The EPA figures: urban, highway and performance in separate slices so the page stays
-        // responsive; a newer input abandons them.
+        // responsive; a newer input abandons them. They start once this run is on screen.
         let gen = generation.get_value() + 1;
         generation.set_value(gen);
         figures_busy.set(true);
         let doc = Arc::new(doc);
         let method = config.method;
-        let arch = config.arch;
         let current = move || generation.get_value() == gen;
-        set_timeout(
-            move || {
-                if !current() {
-                    return;
-                }
-                let urban = urban_economy(&doc, method);
-                set_timeout(
-                    move || {
-                        if !current() {
-                            return;
+        let figures = move || {
+            if !current() {
+                return;
+            }
+            let urban = urban_economy(&doc, method);
+            set_timeout(
+                move || {
+                    if !current() {
+                        return;
+                    }
+                    let highway = highway_economy(&doc, method);
+                    match (urban, highway) {
+                        (Ok(u), Ok(h)) => economy.set(Some(Economy::new(&u, &h))),
+                        (Err(e), _) | (_, Err(e)) => {
+                            economy.set(None);
+                            problems.update(|p| p.other.push(e));
                         }
-                        let highway = highway_economy(&doc, method);
-                        match (urban, highway) {
-                            (Ok(u), Ok(h)) => economy.set(Some(Economy::new(&u, &h))),
-                            (Err(e), _) | (_, Err(e)) => {
-                                economy.set(None);
-                                problems.update(|p| p.other.push(e));
+                    }
+                    set_timeout(
+                        move || {
+                            if !current() {
+                                return;
                             }
-                        }
-                        set_timeout(
-                            move || {
-                                if !current() {
-                                    return;
-                                }
-                                perf.set(sim_core::analysis::performance(&doc).ok());
-                                figures_busy.set(false);
-                                let _ = arch;
-                            },
-                            Duration::ZERO,
-                        );
-                    },
-                    Duration::ZERO,
-                );
-            },
-            Duration::from_millis(60),
-        );
+                            perf.set(sim_core::analysis::performance(&doc).ok());
+                            figures_busy.set(false);
+                        },
+                        Duration::ZERO,
+                    );
+                },
+                Duration::ZERO,
+            );
+        };
+        // Input-to-redraw: after the DOM update (microtasks), the next frame and its paint;
+        // then, after a pause for more typing, the EPA figures.
+        request_animation_frame(move || {
+            set_timeout(
+                move || {
+                    let ms = browser::now_ms() - t0;
+                    timing.update(|t| t.redraw_ms = Some(ms));
+                    set_timeout(figures, Duration::from_millis(40));
+                },
+                Duration::ZERO,
+            );
+        });
     });
 
     let mark_input = move || input_at.set_value(Some(browser::now_ms()));
@@ -247,15 +248,11 @@ pub fn Explore(ctx: Ctx) -> impl IntoView {
                             }
                         })
                 }}
-                <Economy
-                    ctx=ctx
-                    economy=economy
-                    perf=perf
-                    busy=figures_busy
-                    arch=arch
-                    units=units
-                />
-                <RunSummaryCard out=out timing=timing economy=economy perf=perf ctx=ctx />
+                <EconomyCard economy=economy busy=figures_busy arch=arch units=units />
+                <div class="cards">
+                    <Performance perf=perf units=units />
+                    <RunSummaryCard out=out timing=timing economy=economy perf=perf />
+                </div>
                 <Pin ctx=ctx out=out economy=economy perf=perf />
                 {move || out.get().map(|o| view! { <Plots o=o cursor=cursor ctx=ctx /> })}
             </div>
@@ -534,18 +531,14 @@ fn ParamInput(
 
 /// The EPA fuel-economy and performance tables.
 #[component]
-fn Economy(
-    ctx: Ctx,
+fn EconomyCard(
     economy: RwSignal<Option<Economy>>,
-    perf: RwSignal<Option<PerformanceReport>>,
     busy: RwSignal<bool>,
     arch: Memo<ArchId>,
     units: Memo<Units>,
 ) -> impl IntoView {
-    let _ = ctx;
     view! {
-        <div class="cards">
-            <div class="card economy" data-testid="economy" data-state=move || if busy.get() { "computing" } else { "ready" }>
+        <div class="card economy" data-testid="economy" data-state=move || if busy.get() { "computing" } else { "ready" }>
                 <div class="card-head">
                     <h2>"Fuel economy (EPA)"</h2>
                     {move || busy.get().then(|| view! { <span class="spinner" aria-label="computing"></span> })}
@@ -567,13 +560,14 @@ fn Economy(
                                         view! {
                                             <div class="kpi" data-testid=format!("kpi-{}", r.key)>
                                                 <div class="kpi-label">{r.label}</div>
-                                                <div class="kpi-value">{primary} <span>{unit}</span></div>
+                                                <div class="kpi-value">{primary} " " <span>{unit}</span></div>
                                                 <div class="kpi-sub">{secondary}</div>
                                             </div>
                                         }
                                     })
                                     .collect_view()}
                             </div>
+                            <div class="table-wrap">
                             <table class="table">
                                 <thead>
                                     <tr>
@@ -609,6 +603,7 @@ fn Economy(
                                         .collect_view()}
                                 </tbody>
                             </table>
+                            </div>
                             <p class="muted small">
                                 "Charge-sustaining corrected urban: "
                                 <span data-testid="urban-mpg-cs">{crate::view_model::units::one_decimal(e.urban_mpg_cs)}</span>
@@ -620,7 +615,14 @@ fn Economy(
                 }}
                 <p class="explain">{explain::ECONOMY}</p>
                 {move || (arch.get() != ArchId::Conventional).then(|| view! { <p class="explain">{explain::WHY_URBAN}</p> })}
-            </div>
+        </div>
+    }
+}
+
+/// The seven performance figures against the paper's constraints.
+#[component]
+fn Performance(perf: RwSignal<Option<PerformanceReport>>, units: Memo<Units>) -> impl IntoView {
+    view! {
             <div class="card performance" data-testid="performance">
                 <div class="card-head">
                     <h2>"Performance"</h2>
@@ -662,7 +664,6 @@ fn Economy(
                 }}
                 <p class="explain">{explain::PERFORMANCE}</p>
             </div>
-        </div>
     }
 }
 
@@ -673,9 +674,7 @@ fn RunSummaryCard(
     timing: RwSignal<Timing>,
     economy: RwSignal<Option<Economy>>,
     perf: RwSignal<Option<PerformanceReport>>,
-    ctx: Ctx,
 ) -> impl IntoView {
-    let _ = ctx;
     view! {
         <div class="card run" data-testid="run">
             {move || out.get().map(|o| {
@@ -790,6 +789,7 @@ fn Pin(
                 (Some(p), Some(now)) => {
                     let current_label = out.with(|o| o.as_ref().map(|o| label_of(&o.config, now.rated_power_kw))).unwrap_or_default();
                     view! {
+                        <div class="table-wrap">
                         <table class="table" data-testid="pin-table">
                             <thead>
                                 <tr>
@@ -816,6 +816,7 @@ fn Pin(
                                     .collect_view()}
                             </tbody>
                         </table>
+                        </div>
                     }
                         .into_any()
                 }
@@ -954,39 +955,39 @@ fn Plots(o: Arc<Explored>, cursor: RwSignal<usize>, ctx: Ctx) -> impl IntoView {
                     }
                 />
             </div>
-            <div class="cursor-grid">
+            <figure class="figure" data-testid="diagram">
+                <div
+                    class="svg diagram"
+                    inner_html=move || {
+                        let tr = od.run.trace.as_ref();
+                        tr.map(|t| powertrain(arch, &flows_at(t, cursor.get()))).unwrap_or_default()
+                    }
+                ></div>
+                <figcaption><span>{explain::DIAGRAM}</span></figcaption>
+            </figure>
+            <div class="cursor-grid" class:with-lever=evt>
                 <dl class="readouts" data-testid="readouts">
                     {move || {
-                        let tr = or.run.trace.clone().unwrap_or_default();
-                        readouts(&tr, cursor.get(), arch, units)
+                        let i = cursor.get();
+                        or.run.trace.as_ref().map(|tr| readouts(tr, i, arch, units)).unwrap_or_default()
                             .into_iter()
                             .map(|(l, v)| view! { <div><dt>{l}</dt><dd>{v}</dd></div> })
                             .collect_view()
                     }}
                 </dl>
-                <figure class="figure" data-testid="diagram">
-                    <div
-                        class="svg"
-                        inner_html=move || {
-                            let tr = od.run.trace.as_ref();
-                            tr.map(|t| powertrain(arch, &flows_at(t, cursor.get()))).unwrap_or_default()
-                        }
-                    ></div>
-                    <figcaption><span>{explain::DIAGRAM}</span></figcaption>
-                </figure>
+                {evt.then(|| view! {
+                    <figure class="figure lever" data-testid="lever">
+                        <div
+                            class="svg"
+                            inner_html=move || {
+                                let tr = ol.run.trace.as_ref();
+                                tr.map(|t| lever_svg(&levers(&ol.doc, t, cursor.get()))).unwrap_or_default()
+                            }
+                        ></div>
+                        <figcaption><span>{explain::LEVER}</span></figcaption>
+                    </figure>
+                })}
             </div>
-            {evt.then(|| view! {
-                <figure class="figure lever" data-testid="lever">
-                    <div
-                        class="svg"
-                        inner_html=move || {
-                            let tr = ol.run.trace.clone().unwrap_or_default();
-                            lever_svg(&levers(&ol.doc, &tr, cursor.get()))
-                        }
-                    ></div>
-                    <figcaption><span>{explain::LEVER}</span></figcaption>
-                </figure>
-            })}
         </div>
         <div class="card plots">
             <TimeFigure o=o.clone() pick=|e| Some(&e.speed) cursor=cursor explain=explain::SPEED testid="plot-speed" />
@@ -1008,7 +1009,7 @@ fn Plots(o: Arc<Explored>, cursor: RwSignal<usize>, ctx: Ctx) -> impl IntoView {
                 </div>
             })}
         </div>
-        <div class="card">
+        <div class="card energy-card">
             <Figure title="energy breakdown" file="hevlab-energy".to_string() svg=o.energy.clone() explain=explain::ENERGY testid="plot-energy" />
         </div>
     }

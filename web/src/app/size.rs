@@ -406,10 +406,12 @@ pub fn Size(ctx: Ctx, active: Signal<bool>) -> impl IntoView {
                         <div class="card">
                             {d.heat.as_ref().map(|h| {
                                 let svg = Arc::new(h.svg.clone());
+                                let (ox, oy) = h.optimum_fraction();
                                 view! {
                                     <div
                                         class="clickable"
                                         data-testid="heatmap"
+                                        data-optimum=format!("{ox:.4},{oy:.4}")
                                         on:click=move |ev: web_sys::MouseEvent| {
                                             if let Some((fx, fy)) = click_fraction(&ev) {
                                                 if let Some(p) = d1.heat.as_ref().and_then(|h| h.pick(fx, fy)) {

@@ -677,7 +677,7 @@ pub fn levers(doc: &VehicleDoc, trace: &Trace, i: usize) -> Vec<Lever> {
 /// teeth); each shaft's speed a horizontal offset from the zero line, so the three speeds of a
 /// set always lie on one straight line.
 pub fn lever_svg(levers: &[Lever]) -> String {
-    let w = 380.0;
+    let w = 380.0 * levers.len().max(1) as f64;
     let mut c = Canvas::new(w, H, "Lever diagram: shaft speeds");
     let _ = write!(
         c.s,
@@ -696,13 +696,13 @@ pub fn lever_svg(levers: &[Lever]) -> String {
         let x0 = 10.0 + col_w * k as f64;
         let zero = x0 + col_w * 0.5;
         let half = col_w * 0.42;
-        let (top, bottom) = (52.0, 206.0);
+        let (top, bottom) = (66.0, 206.0);
         let r = l.ring_over_sun;
         let ys = [top, top + (bottom - top) * r / (1.0 + r), bottom];
         let px = |rpm: f64| zero + rpm / max * half;
         let _ = write!(
             c.s,
-            "<text x=\"{}\" y=\"38\" text-anchor=\"middle\" font-size=\"11\" font-weight=\"600\" fill=\"{INK}\">{} · ring/sun {}</text>",
+            "<text x=\"{}\" y=\"40\" text-anchor=\"middle\" font-size=\"11\" font-weight=\"600\" fill=\"{INK}\">{} · ring/sun {}</text>",
             n1(zero),
             esc(&l.title),
             fixed(r, 2)
@@ -741,15 +741,29 @@ pub fn lever_svg(levers: &[Lever]) -> String {
                 n1(*x),
                 n.color
             );
-            let right = *x <= zero;
+            // The label goes on the side away from the speed bar when it fits there, else
+            // above the bar on its own side.
+            let text = format!("{}: {} rpm", n.name, fixed(n.rpm, 0));
+            let text_w = 6.2 * text.chars().count() as f64;
+            let room_left = zero - x0 - 4.0;
+            let room_right = x0 + col_w - zero - 4.0;
+            let bar_right = *x > zero;
+            let left = if bar_right {
+                text_w <= room_left
+            } else {
+                text_w > room_right
+            };
+            let (tx, anchor) = if left {
+                ((zero - 8.0).max(x0 + 4.0 + text_w), "end")
+            } else {
+                ((zero + 8.0).min(x0 + col_w - 4.0 - text_w), "start")
+            };
             let _ = write!(
                 c.s,
-                "<text x=\"{}\" y=\"{}\" text-anchor=\"{}\" font-size=\"11\" fill=\"{INK}\" paint-order=\"stroke\" stroke=\"#fff\" stroke-width=\"3\">{}: {} rpm</text>",
-                n1(if right { zero + 8.0 } else { zero - 8.0 }),
+                "<text x=\"{}\" y=\"{}\" text-anchor=\"{anchor}\" font-size=\"11\" fill=\"{INK}\" paint-order=\"stroke\" stroke=\"#fff\" stroke-width=\"3\">{}</text>",
+                n1(tx),
                 n1(y - 9.0),
-                if right { "start" } else { "end" },
-                esc(&n.name),
-                fixed(n.rpm, 0)
+                esc(&text)
             );
         }
     }

@@ -222,6 +222,22 @@ pub fn soc_plot(trace: &Trace, window: (f64, f64)) -> TimePlot {
     }
 }
 
+/// A sample worth showing first: where the powertrain works hardest (engine, machines and
+/// battery together), so the diagram has something to show.
+pub fn busiest_index(trace: &Trace) -> usize {
+    let activity = |i: usize| {
+        let g = |v: &Vec<f64>| v.get(i).copied().unwrap_or(0.0).abs();
+        g(&trace.engine_power_kw)
+            + g(&trace.battery_power_kw)
+            + rpm_to_rad_per_s(g(&trace.machine_speed_rpm)) * g(&trace.machine_torque_nm) / 1000.0
+            + rpm_to_rad_per_s(g(&trace.generator_speed_rpm)) * g(&trace.generator_torque_nm)
+                / 1000.0
+    };
+    (0..trace.len())
+        .max_by(|&a, &b| activity(a).total_cmp(&activity(b)))
+        .unwrap_or(0)
+}
+
 /// Mechanical power of a machine from its speed (rpm) and torque (N·m), kW.
 pub fn machine_power_kw(speed_rpm: &[f64], torque_nm: &[f64]) -> Vec<f64> {
     speed_rpm
@@ -435,8 +451,8 @@ pub fn engine_map(doc: &VehicleDoc, trace: &Trace) -> MapPlot {
         "engine-map",
         "Engine operating points",
         380.0,
-        300.0,
-        (52.0, 12.0, 30.0, 42.0),
+        310.0,
+        (52.0, 12.0, 44.0, 42.0),
         (n_lo, n_hi),
         (0.0, t_hi),
         "Engine speed (rpm)",
@@ -477,7 +493,7 @@ pub fn engine_map(doc: &VehicleDoc, trace: &Trace) -> MapPlot {
         .filter(|(_, o)| **o)
         .map(|((n, t), _)| (*n, *t))
         .unzip();
-    c.dots(&px, &py, colors::ENGINE, 2.2, 0.45);
+    c.dots(&px, &py, colors::ENGINE, 3.0, 0.75);
     c.legend("full load", INK, Swatch::Line { dashed: false });
     c.legend("best efficiency", "#0b7285", Swatch::Line { dashed: true });
     c.legend("running", colors::ENGINE, Swatch::Dot);
@@ -549,8 +565,8 @@ pub fn machine_map(
         id,
         title,
         380.0,
-        300.0,
-        (52.0, 12.0, 30.0, 42.0),
+        310.0,
+        (52.0, 12.0, 44.0, 42.0),
         (n_lo, n_max),
         (-t_hi, t_hi),
         "Machine speed (rpm)",
@@ -590,7 +606,7 @@ pub fn machine_map(
         .filter(|(_, o)| **o)
         .map(|((n, t), _)| (*n, *t))
         .unzip();
-    c.dots(&px, &py, color, 2.2, 0.45);
+    c.dots(&px, &py, color, 2.6, 0.6);
     c.legend("envelope", INK, Swatch::Line { dashed: false });
     c.legend("working", color, Swatch::Dot);
     MapPlot {
@@ -650,7 +666,7 @@ pub fn energy_items(a: &EnergyAudit) -> Vec<EnergyItem> {
 pub fn energy_bar(a: &EnergyAudit) -> String {
     let items = energy_items(a);
     let w = TIME_W;
-    let cols = 3usize;
+    let cols = 2usize;
     let rows = items.len().div_ceil(cols);
     let h = 96.0 + 20.0 * rows as f64;
     let mut s = String::new();
@@ -931,6 +947,8 @@ mod tests {
             assert!(labels.iter().any(|x| x == l), "{l} missing: {labels:?}");
         }
         assert_eq!(nearest_index(&[0.5, 1.5, 2.5], 1.9), 1);
+        let busy = busiest_index(tr);
+        assert!(tr.engine_power_kw[busy].abs() + tr.battery_power_kw[busy].abs() > 10.0);
         assert_eq!(nearest_index(&[0.5, 1.5, 2.5], 99.0), 2);
     }
 }

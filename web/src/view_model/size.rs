@@ -554,9 +554,19 @@ pub struct Pickable {
     chart: Chart,
     /// (data x, data y, design)
     points: Vec<(f64, f64, Pick)>,
+    /// Where the optimum is drawn, data coordinates.
+    optimum: (f64, f64),
 }
 
 impl Pickable {
+    /// Where the optimum is drawn, as fractions of the plot's box (for tests that click it).
+    pub fn optimum_fraction(&self) -> (f64, f64) {
+        (
+            self.chart.x.map(self.optimum.0) / self.chart.width,
+            self.chart.y.map(self.optimum.1) / self.chart.height,
+        )
+    }
+
     /// The design nearest a click at `(fx, fy)` (fractions of the plot's box), within 6 % of the
     /// plot's size.
     pub fn pick(&self, fx: f64, fy: f64) -> Option<Pick> {
@@ -650,8 +660,8 @@ pub fn heatmap(report: &Report) -> Option<Pickable> {
         "heatmap",
         "Urban fuel economy over the motor's rating",
         560.0,
-        400.0,
-        (64.0, 92.0, 30.0, 46.0),
+        410.0,
+        (64.0, 92.0, 48.0, 46.0),
         (x0, x1),
         (y0, y1),
         "Rated speed (rpm)",
@@ -693,9 +703,16 @@ pub fn heatmap(report: &Report) -> Option<Pickable> {
         levels.push(l);
         l += step;
     }
-    c.contours(&speeds, &torques, &mpg, &levels, "#ffffff", 1.0, &|l| {
-        input_text(l, 1)
-    });
+    c.contours_labelled(
+        &speeds,
+        &torques,
+        &mpg,
+        &levels,
+        "#ffffff",
+        1.0,
+        INK,
+        &|l| input_text(l, 1),
+    );
     // Infeasible designs hatched (each grid point's cell).
     let (dx, dy) = ((x1 - x0) / (ns - 1) as f64, (y1 - y0) / (nt - 1) as f64);
     let mut hatch = String::from(
@@ -843,6 +860,7 @@ pub fn heatmap(report: &Report) -> Option<Pickable> {
         svg: c.finish(),
         chart: c,
         points,
+        optimum: (o.rated_speed_rpm, o.rated_torque_nm),
     })
 }
 
@@ -891,14 +909,18 @@ fn marker(c: &mut Chart, x: f64, y: f64, shape: &str, label: &str) {
             );
         }
     }
+    let a = c.area;
+    let right = px > a.x + 0.75 * a.w;
+    let ty = if py < a.y + 14.0 { py + 20.0 } else { py - 8.0 };
     let _ = write!(
         s,
-        "<text x=\"{}\" y=\"{}\" font-size=\"11\" font-weight=\"600\" fill=\"{INK}\" paint-order=\"stroke\" stroke=\"#fff\" stroke-width=\"3\">{}</text>",
-        n1(px + 11.0),
-        n1(py - 8.0),
+        "<text x=\"{}\" y=\"{}\" text-anchor=\"{}\" font-size=\"11\" font-weight=\"600\" fill=\"{INK}\" paint-order=\"stroke\" stroke=\"#fff\" stroke-width=\"3\">{}</text>",
+        n1(if right { px - 11.0 } else { px + 11.0 }),
+        n1(ty),
+        if right { "end" } else { "start" },
         esc(label)
     );
-    c.raw(&s);
+    c.raw_over(&s);
 }
 
 /// Bilinear interpolation in `z[i][j]` at fractional indices; NaN if a corner is missing.
@@ -942,7 +964,7 @@ pub fn pareto_plot(report: &Report) -> Option<Pickable> {
         "Pareto front: fuel economy against acceleration",
         560.0,
         340.0,
-        MARGINS,
+        (MARGINS.0, MARGINS.1, 46.0, MARGINS.3),
         (tx0, tx1),
         (my0, my1),
         "0–96 km/h time (s)",
@@ -1018,6 +1040,7 @@ pub fn pareto_plot(report: &Report) -> Option<Pickable> {
         svg: c.finish(),
         chart: c,
         points,
+        optimum: (o.performance.t_0_96_kph_s, o.urban_mpg),
     })
 }
 
@@ -1183,6 +1206,7 @@ mod tests {
         let fx = hm.chart.x.map(o.rated_speed_rpm) / hm.chart.width;
         let fy = hm.chart.y.map(o.rated_torque_nm) / hm.chart.height;
         let pick = hm.pick(fx, fy).expect("a design");
+        assert_eq!(hm.optimum_fraction(), (fx, fy));
         assert!((pick.rated_torque_nm - o.rated_torque_nm).abs() < 1e-9);
         assert!(hm.pick(0.0, 0.0).is_none());
         let pp = pareto_plot(&report).expect("pareto");

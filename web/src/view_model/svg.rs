@@ -168,15 +168,26 @@ pub fn esc(text: &str) -> String {
 
 /// Formats a coordinate with one decimal (enough at these sizes, and it keeps strings short).
 pub fn n1(v: f64) -> String {
-    if v.is_finite() {
-        let r = (v * 10.0).round() / 10.0;
-        if r == r.trunc() {
-            format!("{}", r as i64)
-        } else {
-            format!("{r:.1}")
-        }
-    } else {
-        "0".into()
+    let mut s = String::with_capacity(8);
+    push_n1(&mut s, v);
+    s
+}
+
+/// Appends `v` with at most one decimal (no allocation: plots write thousands of these).
+pub fn push_n1(s: &mut String, v: f64) {
+    if !v.is_finite() {
+        s.push('0');
+        return;
+    }
+    let tenths = (v * 10.0).round() as i64;
+    if tenths < 0 {
+        s.push('-');
+    }
+    let t = tenths.unsigned_abs();
+    let _ = write!(s, "{}", t / 10);
+    if t % 10 != 0 {
+        s.push('.');
+        s.push((b'0' + (t % 10) as u8) as char);
     }
 }
 
@@ -328,13 +339,10 @@ impl Chart {
             if pen_down && !is_last && (px - last.0).abs() < 0.6 && (py - last.1).abs() < 0.6 {
                 continue;
             }
-            let _ = write!(
-                d,
-                "{}{} {}",
-                if pen_down { "L" } else { "M" },
-                n1(px),
-                n1(py)
-            );
+            d.push(if pen_down { 'L' } else { 'M' });
+            push_n1(&mut d, px);
+            d.push(' ');
+            push_n1(&mut d, py);
             pen_down = true;
             last = (px, py);
         }
@@ -404,7 +412,7 @@ impl Chart {
         let mut seen = std::collections::HashSet::new();
         let _ = write!(
             self.body,
-            "<g fill=\"{color}\" fill-opacity=\"{opacity}\" stroke=\"none\">"
+            "<g fill=\"{color}\" fill-opacity=\"{opacity}\" stroke=\"#ffffff\" stroke-opacity=\"0.7\" stroke-width=\"0.6\">"
         );
         for (&xv, &yv) in xs.iter().zip(ys) {
             if !(xv.is_finite() && yv.is_finite()) {
@@ -413,12 +421,11 @@ impl Chart {
             let (px, py) = (self.x.map(xv), self.y.map(yv));
             let key = ((px / 1.5).round() as i64, (py / 1.5).round() as i64);
             if seen.insert(key) {
-                let _ = write!(
-                    self.body,
-                    "<circle cx=\"{}\" cy=\"{}\" r=\"{r}\"/>",
-                    n1(px),
-                    n1(py)
-                );
+                self.body.push_str("<circle cx=\"");
+                push_n1(&mut self.body, px);
+                self.body.push_str("\" cy=\"");
+                push_n1(&mut self.body, py);
+                let _ = write!(self.body, "\" r=\"{r}\"/>");
             }
         }
         self.body.push_str("</g>");
@@ -456,7 +463,24 @@ impl Chart {
         width: f64,
         label: &dyn Fn(f64) -> String,
     ) {
-        for &level in levels {
+        self.contours_labelled(xs, ys, z, levels, color, width, color, label);
+    }
+
+    /// [`Chart::contours`] with labels in their own colour (on a white halo).
+    #[allow(clippy::too_many_arguments)]
+    pub fn contours_labelled(
+        &mut self,
+        xs: &[f64],
+        ys: &[f64],
+        z: &[Vec<f64>],
+        levels: &[f64],
+        color: &str,
+        width: f64,
+        label_color: &str,
+        label: &dyn Fn(f64) -> String,
+    ) {
+        let n = levels.len().max(1) as f64;
+        for (k, &level) in levels.iter().enumerate() {
             let segments = marching_squares(xs, ys, z, level);
             if segments.is_empty() {
                 continue;
@@ -476,14 +500,29 @@ impl Chart {
                 self.body,
                 "<path d=\"{d}\" fill=\"none\" stroke=\"{color}\" stroke-width=\"{width}\"/>"
             );
-            // Label at the segment nearest the middle of the level's extent.
-            let mid = segments.len() / 2;
-            let ((ax, ay), (bx, by)) = segments[mid];
-            let (px, py) = (self.x.map(0.5 * (ax + bx)), self.y.map(0.5 * (ay + by)));
+            // Labels spread along the area's diagonal: each level's label sits on its segment
+            // nearest to its own point of that diagonal, so they do not pile up.
+            let f = (k as f64 + 1.0) / (n + 1.0);
+            let a = self.area;
+            let target = (
+                a.x + a.w * (0.15 + 0.7 * f),
+                a.bottom() - a.h * (0.15 + 0.7 * f),
+            );
+            let mid = |((ax, ay), (bx, by)): &(Pt, Pt)| {
+                (self.x.map(0.5 * (ax + bx)), self.y.map(0.5 * (ay + by)))
+            };
+            let (px, py) = segments
+                .iter()
+                .map(mid)
+                .min_by(|p, q| {
+                    let d = |p: &(f64, f64)| (p.0 - target.0).powi(2) + (p.1 - target.1).powi(2);
+                    d(p).total_cmp(&d(q))
+                })
+                .unwrap_or((target.0, target.1));
             let text = esc(&label(level));
             let _ = write!(
                 self.body,
-                "<text x=\"{}\" y=\"{}\" font-size=\"10\" fill=\"{color}\" text-anchor=\"middle\" dy=\"3\" paint-order=\"stroke\" stroke=\"#fff\" stroke-width=\"3\">{text}</text>",
+                "<text x=\"{}\" y=\"{}\" font-size=\"10\" fill=\"{label_color}\" text-anchor=\"middle\" dy=\"3\" paint-order=\"stroke\" stroke=\"#fff\" stroke-opacity=\"0.85\" stroke-width=\"3\">{text}</text>",
                 n1(px),
                 n1(py)
             );
@@ -598,15 +637,26 @@ impl Chart {
         s
     }
 
-    /// The legend, right-aligned on the title line.
+    /// Width of the legend, estimated from its text.
+    fn legend_width(&self) -> f64 {
+        self.legend
+            .iter()
+            .map(|i| 6.2 * i.label.chars().count() as f64 + 30.0)
+            .sum()
+    }
+
+    /// The legend, right-aligned on the title line, or on a line of its own under the title
+    /// when both do not fit (charts that may need it leave a top margin of about 46).
     fn legend_svg(&self) -> String {
         let mut s = String::new();
+        let title_w = 7.4 * self.title.chars().count() as f64;
+        let own_line = title_w + self.legend_width() + 12.0 > self.area.w;
+        let y = if own_line { 33.0 } else { 14.0 };
         let mut x = self.area.right();
         for item in self.legend.iter().rev() {
             let text_w = 6.2 * item.label.chars().count() as f64;
             let w = text_w + 22.0;
             x -= w;
-            let y = 14.0;
             let sw = match item.swatch {
                 Swatch::Line { dashed } => format!(
                     "<line x1=\"{}\" y1=\"{y}\" x2=\"{}\" y2=\"{y}\" stroke=\"{}\" stroke-width=\"2.5\"{}/>",
@@ -940,6 +990,15 @@ mod tests {
         // Tags balance (a cheap well-formedness check).
         assert_eq!(svg.matches("<g").count(), svg.matches("</g>").count());
         assert_eq!(svg.matches("<svg").count(), svg.matches("</svg>").count());
+    }
+
+    #[test]
+    fn coordinates_have_at_most_one_decimal() {
+        assert_eq!(n1(12.34), "12.3");
+        assert_eq!(n1(12.96), "13");
+        assert_eq!(n1(-0.04), "0");
+        assert_eq!(n1(-3.25), "-3.3");
+        assert_eq!(n1(f64::NAN), "0");
     }
 
     #[test]
