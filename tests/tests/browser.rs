@@ -74,8 +74,15 @@ fn home_page_shows_urban_mpg_computed_in_the_browser() {
 
 /// `hevlab fuel-economy --arch conventional --json`'s `urban.mpg`.
 fn native_urban_mpg() -> f64 {
+    native_report("conventional")["urban"]["mpg"]
+        .as_f64()
+        .expect("urban.mpg")
+}
+
+/// `hevlab fuel-economy --arch ARCH --json`.
+fn native_report(arch: &str) -> serde_json::Value {
     let out = Command::new(hevlab_bin())
-        .args(["fuel-economy", "--arch", "conventional", "--json"])
+        .args(["fuel-economy", "--arch", arch, "--json"])
         .output()
         .expect("hevlab runs");
     assert!(
@@ -83,8 +90,47 @@ fn native_urban_mpg() -> f64 {
         "{}",
         String::from_utf8_lossy(&out.stderr)
     );
-    let report: serde_json::Value = serde_json::from_slice(&out.stdout).expect("JSON report");
-    report["urban"]["mpg"].as_f64().expect("urban.mpg")
+    serde_json::from_slice(&out.stdout).expect("JSON report")
+}
+
+/// The `data-value` attribute (every digit) of the element with `data-testid="{id}"`.
+fn exact_value_of_testid(dom: &str, id: &str) -> Option<String> {
+    let marker = format!("data-testid=\"{id}\"");
+    let at = dom.find(&marker)?;
+    let start = dom[..at].rfind('<')?;
+    let end = at + dom[at..].find('>')?;
+    let value = dom[start..end].split("data-value=\"").nth(1)?;
+    Some(value[..value.find('"')?].to_string())
+}
+
+/// The same inputs give the same numbers in the browser (sim-core compiled to WebAssembly) and
+/// on the server (native): a hybrid's urban, highway and composite mpg agree to the last digit
+/// the JSON carries.
+#[test]
+fn a_hybrids_mpg_in_the_browser_equals_the_servers_to_the_last_digit() {
+    if skip_browser() {
+        return;
+    }
+    let server = Server::start(&hevlab_bin(), &web_dir());
+    for arch in ["strong-c-isg", "two-mode-evt"] {
+        let url = format!("{}/?arch={arch}", server.url);
+        let dom = chromium(
+            &url,
+            &["--virtual-time-budget=30000", "--dump-dom"],
+            CHROMIUM_TIMEOUT,
+        );
+        let native = native_report(arch);
+        for key in ["urban", "highway", "composite"] {
+            let browser = exact_value_of_testid(&dom, &format!("{key}-mpg")).unwrap_or_else(|| {
+                panic!("{arch}: no data-value on data-testid=\"{key}-mpg\"; DOM:\n{dom}")
+            });
+            let server_json = native[key]["mpg"].to_string();
+            assert_eq!(
+                browser, server_json,
+                "{arch} {key}: the browser computes {browser} mpg, the server {server_json}"
+            );
+        }
+    }
 }
 
 #[test]

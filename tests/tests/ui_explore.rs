@@ -576,8 +576,14 @@ async fn set_value(c: &Client, testid: &str, value: &str) -> Step<()> {
         .map_err(|e| format!("type into {testid}: {e}"))
 }
 
-/// A screenshot of one element, `ui-el-{testid}.png`.
+/// A screenshot of one element, `ui-el-{testid}.png` (the sticky top bar moved out of the way).
 async fn element_shot(c: &Client, testid: &str) -> Step<()> {
+    c.execute(
+        "document.querySelector('.topbar').style.position = 'static'",
+        vec![],
+    )
+    .await
+    .map_err(|e| e.to_string())?;
     scroll_into_view(c, testid).await?;
     let png = c
         .find(Locator::Css(&format!("[data-testid='{testid}']")))
@@ -587,7 +593,14 @@ async fn element_shot(c: &Client, testid: &str) -> Step<()> {
         .await
         .map_err(|e| format!("screenshot of {testid}: {e}"))?;
     std::fs::write(artifacts().join(format!("ui-el-{testid}.png")), png)
-        .map_err(|e| format!("{testid}: {e}"))
+        .map_err(|e| format!("{testid}: {e}"))?;
+    c.execute(
+        "document.querySelector('.topbar').style.position = ''",
+        vec![],
+    )
+    .await
+    .map(drop)
+    .map_err(|e| e.to_string())
 }
 
 async fn scroll_into_view(c: &Client, testid: &str) -> Step<()> {

@@ -935,10 +935,43 @@ fn Plots(o: Arc<Explored>, cursor: RwSignal<usize>, ctx: Ctx) -> impl IntoView {
     let or = o.clone();
     let evt = matches!(arch, ArchId::OneModeEvt | ArchId::TwoModeEvt);
     let _ = ctx;
+    // Play: the cursor sweeps the cycle in about 30 s.
+    let playing: StoredValue<Option<IntervalHandle>> = StoredValue::new(None);
+    let is_playing = RwSignal::new(false);
+    let stop = move || {
+        if let Some(h) = playing.get_value() {
+            h.clear();
+        }
+        playing.set_value(None);
+        is_playing.set(false);
+    };
+    on_cleanup(stop);
+    let toggle = move |_| {
+        if playing.get_value().is_some() {
+            stop();
+            return;
+        }
+        let step = (n / 600).max(1);
+        if let Ok(h) = set_interval_with_handle(
+            move || cursor.update(|c| *c = (*c + step) % n),
+            Duration::from_millis(50),
+        ) {
+            playing.set_value(Some(h));
+            is_playing.set(true);
+        }
+    };
     view! {
         <div class="card cursor-card">
             <div class="card-head">
                 <h2>"At the cursor"</h2>
+                <button
+                    class="button small"
+                    data-testid="play"
+                    aria-pressed=move || if is_playing.get() { "true" } else { "false" }
+                    on:click=toggle
+                >
+                    {move || if is_playing.get() { "❚❚ Pause" } else { "▶ Play" }}
+                </button>
                 <label class="cursor-label" for="cursor">"Time"</label>
                 <input
                     id="cursor"

@@ -5,7 +5,7 @@ use crate::browser::{self, EventStream};
 use crate::view_model::explain;
 use crate::view_model::params::Param;
 use crate::view_model::size::{
-    heatmap, job_lines, pareto_plot, sizable, summary, JobLine, JobView, Pickable, SizeForm,
+    heatmap, job_lines, pareto_plot, sizable, summary, JobLine, JobView, Pick, Pickable, SizeForm,
     Snapshot,
 };
 use leptos::prelude::*;
@@ -19,6 +19,8 @@ struct Drawn {
     heat: Option<Pickable>,
     pareto: Option<Pickable>,
     summary: Vec<(String, String)>,
+    optimum: Pick,
+    baseline: Option<Pick>,
 }
 
 /// Shared state of the section (all `Copy`).
@@ -81,6 +83,8 @@ impl SizeState {
                 heat: heatmap(r),
                 pareto: pareto_plot(r),
                 summary: summary(r),
+                optimum: Pick::from(&r.optimum),
+                baseline: r.baseline.as_ref().map(Pick::from),
             })
         }));
         if job.status == "failed" {
@@ -402,6 +406,23 @@ pub fn Size(ctx: Ctx, active: Signal<bool>) -> impl IntoView {
                             <dl class="facts" data-testid="size-summary">
                                 {d.summary.iter().cloned().map(|(l, v)| view! { <div><dt>{l}</dt><dd>{v}</dd></div> }).collect_view()}
                             </dl>
+                            <div class="actions spaced">
+                                <button
+                                    class="button primary small"
+                                    data-testid="size-explore-optimum"
+                                    on:click={
+                                        let o = d.optimum;
+                                        move |_| ctx.load_design(arch, Some(o))
+                                    }
+                                >
+                                    "Explore the optimum →"
+                                </button>
+                                {d.baseline.map(|b| view! {
+                                    <button class="button small" on:click=move |_| ctx.load_design(arch, Some(b))>
+                                        "Explore the baseline →"
+                                    </button>
+                                })}
+                            </div>
                         </div>
                         <div class="card">
                             {d.heat.as_ref().map(|h| {
