@@ -182,3 +182,20 @@ fn a_bigger_motor_never_makes_the_strong_hybrid_slower() {
         last = t;
     }
 }
+
+/// Regression: with a small machine the strong C-ISG's engine torque was limited to a few fixed
+/// candidate points the machine could not balance, so it took 20 s to 96 km/h and never reached
+/// 128.7 km/h. The engine torque is now chosen within the interval the machine can balance.
+#[test]
+fn small_machine_strong_c_isg_still_accelerates_on_the_engine() {
+    let mut doc = preset(ArchId::StrongCIsg).unwrap();
+    let m = &mut doc.hybrid.as_mut().unwrap().traction_machine;
+    m.rated_torque_nm = 40.0;
+    m.rated_speed_rpm = 8000.0;
+    let p = performance(&doc).unwrap();
+    assert!(p.t_0_96_kph_s < 11.5, "{p:?}");
+    assert!(
+        p.t_80_129_kph_s.is_finite() && p.gradeability_pct_at_88_kph > 15.0,
+        "{p:?}"
+    );
+}

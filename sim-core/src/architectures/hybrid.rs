@@ -775,35 +775,48 @@ impl Hybrid {
             if w > e.max_speed {
                 continue;
             }
-            let t_e = (t_pt * w_pt / w).min(e.max_torque(w) * ctx.torque_fraction);
             let w_from = if started { e.idle_speed } else { ctx.w_prev };
             let p_j = e.inertia_kg_m2 * (w * w - w_from * w_from) / (2.0 * ctx.dt);
-            let t_clutch = t_e - p_j / w;
             let w_m = w_in * self.machine_ratio;
             let t_var = b.cvt.variator_input_torque(t_out, rt);
             let t_in = t_var + b.cvt.spin_torque(w_in);
-            let t_m = (t_in - t_clutch) / self.machine_ratio;
-            if t_m.abs() > self.machine.max_torque(w_m) || t_clutch < 0.0 {
+            // The machine takes up the difference between the input-shaft demand and the clutch
+            // torque, within its envelope: the engine torques that allow form an interval.
+            let t_m_max = self.machine.max_torque(w_m) * self.machine_ratio;
+            let lo = (t_in - t_m_max + p_j / w).max(p_j / w).max(0.0);
+            let hi = (t_in + t_m_max + p_j / w).min(e.max_torque(w) * ctx.torque_fraction);
+            if hi < lo {
                 continue;
             }
-            let slip = t_clutch * (w - w_in);
-            let trans = t_var * w_in - t_out * ctx.w_out + b.cvt.spin_torque(w_in) * w_in;
-            let o = Outcome {
-                engine_on: true,
-                w_e: w,
-                t_e,
-                fuel: e.fuel_rate(w, t_e),
-                w_m,
-                t_m,
-                loss_m: self.machine.loss_w(w_m, t_m),
-                trans_loss: trans,
-                conv_loss: slip,
-                t_wheel,
-                ratio: rt,
-                p_j,
-                ..Default::default()
-            };
-            consider(self.finish(ctx, o, self.machine.electrical_power_w(w_m, t_m), started));
+            let preferred = (t_pt * w_pt / w).clamp(lo, hi);
+            for t_e in [preferred, lo, hi] {
+                if t_e != preferred && (t_e - preferred).abs() < 1e-9 {
+                    continue;
+                }
+                let t_clutch = t_e - p_j / w;
+                let t_m = (t_in - t_clutch) / self.machine_ratio;
+                if t_clutch < 0.0 || t_m.abs() > self.machine.max_torque(w_m) * 1.000_001 {
+                    continue;
+                }
+                let slip = t_clutch * (w - w_in);
+                let trans = t_var * w_in - t_out * ctx.w_out + b.cvt.spin_torque(w_in) * w_in;
+                let o = Outcome {
+                    engine_on: true,
+                    w_e: w,
+                    t_e,
+                    fuel: e.fuel_rate(w, t_e),
+                    w_m,
+                    t_m,
+                    loss_m: self.machine.loss_w(w_m, t_m),
+                    trans_loss: trans,
+                    conv_loss: slip,
+                    t_wheel,
+                    ratio: rt,
+                    p_j,
+                    ..Default::default()
+                };
+                consider(self.finish(ctx, o, self.machine.electrical_power_w(w_m, t_m), started));
+            }
         }
     }
 
