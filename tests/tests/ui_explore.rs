@@ -532,6 +532,37 @@ async fn scenario(c: &Client, server: &Server, timings: &mut Vec<String>) -> Ste
     }
     urban_mpg(c, "the loaded design's urban mpg", None).await?;
 
+    // A big job can be cancelled from the page.
+    click(c, "tab-size").await?;
+    set_value(c, "size-grid-torque", "20").await?;
+    set_value(c, "size-grid-speed", "20").await?;
+    click(c, "size-run").await?;
+    wait_for(
+        c,
+        "the big job to start",
+        Duration::from_secs(60),
+        "const p = document.querySelector('[data-testid=size-progress]'); \
+         return p && p.dataset.status === 'running' || null",
+        Value::Null,
+    )
+    .await?;
+    click(c, "size-cancel").await?;
+    let cancelled = wait_for(
+        c,
+        "the big job to stop",
+        Duration::from_secs(60),
+        "const p = document.querySelector('[data-testid=size-progress]'); \
+         const s = p && p.dataset.status; \
+         return (s === 'cancelled' || s === 'done' || s === 'failed') ? s : null",
+        Value::Null,
+    )
+    .await?;
+    if cancelled != json!("cancelled") {
+        return Err(format!("cancelling the big job left it `{cancelled}`"));
+    }
+    screenshot(c, "ui-size-cancelled.png").await?;
+    click(c, "tab-explore").await?;
+
     // 5. A phone.
     c.set_window_size(390, 844)
         .await
@@ -550,6 +581,53 @@ async fn scenario(c: &Client, server: &Server, timings: &mut Vec<String>) -> Ste
         return Err(format!(
             "at 390 px the page scrolls sideways by {overflow} px"
         ));
+    }
+    for id in ["economy", "performance", "diagram", "readouts"] {
+        element_shot(c, id).await?;
+        let from = artifacts().join(format!("ui-el-{id}.png"));
+        let _ = std::fs::rename(&from, artifacts().join(format!("ui-390-{id}.png")));
+    }
+    c.set_window_size(1280, 720)
+        .await
+        .map_err(|e| e.to_string())?;
+    if std::env::var("HEVLAB_UI_GALLERY").is_ok_and(|v| v == "1") {
+        gallery(c, server).await?;
+    }
+    Ok(())
+}
+
+/// `HEVLAB_UI_GALLERY=1`: every architecture's page and diagrams, for looking at.
+async fn gallery(c: &Client, server: &Server) -> Step<()> {
+    for arch in [
+        "conventional",
+        "b-isg",
+        "mild-c-isg",
+        "strong-c-isg",
+        "one-mode-evt",
+        "two-mode-evt",
+    ] {
+        c.goto(&format!("{}/?arch={arch}", server.url))
+            .await
+            .map_err(|e| e.to_string())?;
+        urban_mpg(c, arch, None).await?;
+        full_page(c, &format!("ui-gallery-{arch}.png"), 1280, 720).await?;
+        for id in ["diagram", "lever", "plot-machine-map", "plot-generator-map"] {
+            let present = c
+                .execute(
+                    "return !!document.querySelector(`[data-testid=${arguments[0]}]`)",
+                    vec![json!(id)],
+                )
+                .await
+                .map_err(|e| e.to_string())?;
+            if present == json!(true) {
+                element_shot(c, id).await?;
+                let from = artifacts().join(format!("ui-el-{id}.png"));
+                let _ = std::fs::rename(
+                    &from,
+                    artifacts().join(format!("ui-gallery-{arch}-{id}.png")),
+                );
+            }
+        }
     }
     Ok(())
 }

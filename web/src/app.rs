@@ -169,20 +169,44 @@ pub fn Figure(
     #[prop(optional)]
     testid: &'static str,
 ) -> impl IntoView {
-    let for_export = svg.clone();
     view! {
         <figure class="figure" data-testid=testid>
             <div class="svg" inner_html=svg.to_string()></div>
             <figcaption>
                 <span>{explain}</span>
-                <button
-                    class="link"
-                    aria-label=format!("Download {title} as SVG")
-                    on:click=move |_| browser::download(&format!("{file}.svg"), "image/svg+xml", &for_export)
-                >
-                    "SVG ↓"
-                </button>
+                <Exports title=title.to_string() file=file svg=svg />
             </figcaption>
         </figure>
+    }
+}
+
+/// "SVG ↓ PNG ↓": a plot's downloads.
+#[component]
+pub fn Exports(
+    /// What it is, for the buttons' labels.
+    title: String,
+    /// File name stem.
+    file: String,
+    /// The SVG.
+    svg: Arc<String>,
+) -> impl IntoView {
+    let (svg2, file2) = (svg.clone(), file.clone());
+    view! {
+        <span class="exports-inline">
+            <button
+                class="link"
+                aria-label=format!("Download {title} as SVG")
+                on:click=move |_| browser::download(&format!("{file}.svg"), "image/svg+xml", &svg)
+            >
+                "SVG ↓"
+            </button>
+            <button
+                class="link"
+                aria-label=format!("Download {title} as PNG")
+                on:click=move |_| browser::download_svg_as_png(&format!("{file2}.png"), &svg2, 2.0)
+            >
+                "PNG ↓"
+            </button>
+        </span>
     }
 }

@@ -64,6 +64,49 @@ pub fn download(file_name: &str, mime: &str, text: &str) {
     let _ = web_sys::Url::revoke_object_url(&url);
 }
 
+/// Offers an SVG document as a PNG download, rendered at `scale` × its size on a canvas.
+pub fn download_svg_as_png(file_name: &str, svg: &str, scale: f64) {
+    let document = leptos::prelude::document();
+    let Ok(img) = web_sys::HtmlImageElement::new() else {
+        return;
+    };
+    let name = file_name.to_string();
+    let img2 = img.clone();
+    let onload = Closure::once_into_js(move || {
+        let (w, h) = (
+            f64::from(img2.natural_width()),
+            f64::from(img2.natural_height()),
+        );
+        let canvas = document
+            .create_element("canvas")
+            .ok()
+            .and_then(|c| c.dyn_into::<web_sys::HtmlCanvasElement>().ok());
+        let Some(canvas) = canvas else { return };
+        canvas.set_width((w * scale) as u32);
+        canvas.set_height((h * scale) as u32);
+        let ctx = canvas
+            .get_context("2d")
+            .ok()
+            .flatten()
+            .and_then(|c| c.dyn_into::<web_sys::CanvasRenderingContext2d>().ok());
+        let Some(ctx) = ctx else { return };
+        let _ = ctx.scale(scale, scale);
+        let _ = ctx.draw_image_with_html_image_element(&img2, 0.0, 0.0);
+        if let Ok(url) = canvas.to_data_url_with_type("image/png") {
+            if let Ok(a) = leptos::prelude::document().create_element("a") {
+                if let Ok(a) = a.dyn_into::<web_sys::HtmlAnchorElement>() {
+                    a.set_href(&url);
+                    a.set_download(&name);
+                    a.click();
+                }
+            }
+        }
+    });
+    img.set_onload(Some(onload.unchecked_ref()));
+    let encoded = js_sys::encode_uri_component(svg);
+    img.set_src(&format!("data:image/svg+xml;charset=utf-8,{encoded}"));
+}
+
 /// Copies text to the clipboard (best effort).
 pub fn copy_text(text: &str) {
     let clipboard = window().navigator().clipboard();

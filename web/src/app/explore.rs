@@ -1,6 +1,6 @@
 //! Explore: one design simulated in the browser, re-run on every input.
 
-use super::{Ctx, Figure};
+use super::{Ctx, Exports, Figure};
 use crate::browser;
 use crate::view_model::compare::{label_of, pin_lines, Pinned, Snapshot};
 use crate::view_model::diagram::{flows_at, lever_svg, levers, powertrain};
@@ -860,28 +860,24 @@ fn TimeFigure(
     let o3 = o.clone();
     view! {
         <figure class="figure" data-testid=testid>
-            <div
-                class="svg stack"
-                on:pointermove=move |ev: web_sys::PointerEvent| {
-                    if let (Some((fx, _)), Some(p)) = (pointer_fraction(&ev), pick(&o2)) {
-                        if let Some(i) = p.index_at(fx) {
-                            cursor.set(i);
+            <div class="scroll-x">
+                <div
+                    class="svg stack wide-plot"
+                    on:pointermove=move |ev: web_sys::PointerEvent| {
+                        if let (Some((fx, _)), Some(p)) = (pointer_fraction(&ev), pick(&o2)) {
+                            if let Some(i) = p.index_at(fx) {
+                                cursor.set(i);
+                            }
                         }
                     }
-                }
-            >
-                <div inner_html=svg.clone()></div>
-                <div class="overlay" inner_html=move || pick(&o3).map(|p| p.overlay(cursor.get())).unwrap_or_default()></div>
+                >
+                    <div inner_html=svg.clone()></div>
+                    <div class="overlay" inner_html=move || pick(&o3).map(|p| p.overlay(cursor.get())).unwrap_or_default()></div>
+                </div>
             </div>
             <figcaption>
                 <span>{explain}</span>
-                <button
-                    class="link"
-                    aria-label=format!("Download the {name} plot as SVG")
-                    on:click=move |_| browser::download(&format!("hevlab-{name}.svg"), "image/svg+xml", &svg)
-                >
-                    "SVG ↓"
-                </button>
+                <Exports title=format!("the {name} plot") file=format!("hevlab-{name}") svg=Arc::new(svg) />
             </figcaption>
         </figure>
     }
@@ -911,13 +907,7 @@ fn MapFigure(
             </div>
             <figcaption>
                 <span>{explain}</span>
-                <button
-                    class="link"
-                    aria-label=format!("Download the {name} plot as SVG")
-                    on:click=move |_| browser::download(&format!("hevlab-{name}.svg"), "image/svg+xml", &svg)
-                >
-                    "SVG ↓"
-                </button>
+                <Exports title=format!("the {name} plot") file=format!("hevlab-{name}") svg=Arc::new(svg) />
             </figcaption>
         </figure>
     }
@@ -989,13 +979,15 @@ fn Plots(o: Arc<Explored>, cursor: RwSignal<usize>, ctx: Ctx) -> impl IntoView {
                 />
             </div>
             <figure class="figure" data-testid="diagram">
-                <div
-                    class="svg diagram"
-                    inner_html=move || {
-                        let tr = od.run.trace.as_ref();
-                        tr.map(|t| powertrain(arch, &flows_at(t, cursor.get()))).unwrap_or_default()
-                    }
-                ></div>
+                <div class="scroll-x">
+                    <div
+                        class="svg diagram wide-plot"
+                        inner_html=move || {
+                            let tr = od.run.trace.as_ref();
+                            tr.map(|t| powertrain(arch, &flows_at(t, cursor.get()))).unwrap_or_default()
+                        }
+                    ></div>
+                </div>
                 <figcaption><span>{explain::DIAGRAM}</span></figcaption>
             </figure>
             <div class="cursor-grid" class:with-lever=evt>

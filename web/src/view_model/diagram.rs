@@ -262,7 +262,13 @@ fn engine(c: &mut Canvas, x: f64, f: &Flows) {
 
 /// The powertrain diagram of `arch` with the flows `f`.
 pub fn powertrain(arch: ArchId, f: &Flows) -> String {
-    let mut c = Canvas::new(W, H, &format!("{} powertrain", arch.name()));
+    // Without an electric side the diagram is one row.
+    let h = if arch == ArchId::Conventional {
+        170.0
+    } else {
+        H
+    };
+    let mut c = Canvas::new(W, h, &format!("{} powertrain", arch.name()));
     let bat = |c: &mut Canvas, x: f64| {
         let sub = if f.battery > 0.05 {
             "discharging"
@@ -298,7 +304,7 @@ pub fn powertrain(arch: ArchId, f: &Flows) -> String {
             );
             c.flow((254.0, MID), (290.0, MID), f.engine, colors::WHEELS, false);
             tail(&mut c, 290.0, Some("CVT"), f.wheels, f);
-            c.note(16.0, 236.0, "Accessories run off the crankshaft.", "start");
+            c.note(16.0, 160.0, "Accessories run off the crankshaft.", "start");
         }
         ArchId::BIsg => {
             engine(&mut c, 16.0, f);
