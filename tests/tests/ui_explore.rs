@@ -4,6 +4,7 @@
 //! 1. load the page, switch to the one-mode EVT, check the browser's urban mpg equals the
 //!    server's to the last digit, change the rated torque and see the mpg change (and still
 //!    equal the server's for that design); record the input-to-redraw time;
+//!    run a drive cycle from a CSV file;
 //! 2. open the page's own shared URL in a fresh load and see the same state;
 //! 3. compute the Compare table;
 //! 4. run a 2 × 2 grid sizing job through the form, see its progress end and its heat map,
@@ -368,6 +369,36 @@ async fn scenario(c: &Client, server: &Server, timings: &mut Vec<String>) -> Ste
     ] {
         element_shot(c, id).await?;
     }
+
+    // A drive cycle of one's own, from a CSV file.
+    let csv = fresh_temp_dir("cycle").join("my-commute.csv");
+    std::fs::write(
+        &csv,
+        "time_s,speed_kph\n0,0\n10,30\n40,50\n60,50\n80,0\n90,0\n100,40\n130,40\n150,0\n",
+    )
+    .map_err(|e| e.to_string())?;
+    c.find(Locator::Css("[data-testid='csv-file']"))
+        .await
+        .map_err(|e| format!("CSV file input: {e}"))?
+        .send_keys(&csv.display().to_string())
+        .await
+        .map_err(|e| format!("choose the CSV: {e}"))?;
+    wait_for(
+        c,
+        "the run on the CSV cycle",
+        Duration::from_secs(30),
+        "const s = document.querySelector('[data-testid=cycle]'); \
+         const r = document.querySelector('[data-testid=run] h2'); \
+         return s.value === 'custom' && r && r.textContent.includes('my-commute.csv') || null",
+        Value::Null,
+    )
+    .await?;
+    c.find(Locator::Css("[data-testid='cycle']"))
+        .await
+        .map_err(|e| e.to_string())?
+        .select_by_value("ftp75")
+        .await
+        .map_err(|e| e.to_string())?;
 
     // 2. The shared link restores the state.
     let link = c

@@ -77,8 +77,9 @@ pub fn App() -> impl IntoView {
             browser::base_url(),
             ctx.config.with(Config::to_query)
         );
-        browser::copy_text(&link);
-        copied.set(true);
+        if browser::copy_text(&link) {
+            copied.set(true);
+        }
         set_timeout(
             move || copied.set(false),
             std::time::Duration::from_millis(1800),
@@ -135,13 +136,13 @@ pub fn App() -> impl IntoView {
             </div>
         </header>
         <main class="page">
-            <section hidden=move || tab.get() != Tab::Explore aria-label="Explore">
+            <section role="tabpanel" hidden=move || tab.get() != Tab::Explore aria-label="Explore">
                 <explore::Explore ctx=ctx />
             </section>
-            <section hidden=move || tab.get() != Tab::Compare aria-label="Compare">
+            <section role="tabpanel" hidden=move || tab.get() != Tab::Compare aria-label="Compare">
                 <compare::Compare ctx=ctx active=Signal::derive(move || tab.get() == Tab::Compare) />
             </section>
-            <section hidden=move || tab.get() != Tab::Size aria-label="Size the motor">
+            <section role="tabpanel" hidden=move || tab.get() != Tab::Size aria-label="Size the motor">
                 <size::Size ctx=ctx active=Signal::derive(move || tab.get() == Tab::Size) />
             </section>
         </main>

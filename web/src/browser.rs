@@ -107,10 +107,19 @@ pub fn download_svg_as_png(file_name: &str, svg: &str, scale: f64) {
     img.set_src(&format!("data:image/svg+xml;charset=utf-8,{encoded}"));
 }
 
-/// Copies text to the clipboard (best effort).
-pub fn copy_text(text: &str) {
-    let clipboard = window().navigator().clipboard();
-    let _ = clipboard.write_text(text);
+/// Copies text to the clipboard; where there is none (a page not served from localhost or
+/// HTTPS), shows it in a prompt to copy by hand. Returns whether it went to the clipboard.
+pub fn copy_text(text: &str) -> bool {
+    let navigator = window().navigator();
+    let has_clipboard = js_sys::Reflect::get(&navigator, &JsValue::from_str("clipboard"))
+        .is_ok_and(|c| !c.is_undefined() && !c.is_null());
+    if has_clipboard {
+        let _ = navigator.clipboard().write_text(text);
+        true
+    } else {
+        let _ = window().prompt_with_message_and_default("Copy this link:", text);
+        false
+    }
 }
 
 /// The text of a user's file.
