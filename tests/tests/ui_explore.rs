@@ -321,6 +321,7 @@ async fn scenario(c: &Client, server: &Server, timings: &mut Vec<String>) -> Ste
     // Input-to-redraw, measured by the page itself, over single input events (one value each,
     // as a spinner click or a paste gives): the median of several.
     let mut samples = Vec::new();
+    let mut figures = Vec::new();
     let mut previous = bigger.clone();
     for t in ["140", "160", "130", "170", "150"] {
         c.execute(
@@ -336,6 +337,9 @@ async fn scenario(c: &Client, server: &Server, timings: &mut Vec<String>) -> Ste
             .parse()
             .map_err(|e| format!("run-ms: {e}"))?;
         samples.push(ms);
+        if let Ok(f) = text(c, "figures-ms").await {
+            figures.push(f.parse::<f64>().unwrap_or(f64::NAN));
+        }
     }
     if previous != bigger {
         return Err(format!(
@@ -343,6 +347,12 @@ async fn scenario(c: &Client, server: &Server, timings: &mut Vec<String>) -> Ste
         ));
     }
     samples.sort_by(f64::total_cmp);
+    figures.sort_by(f64::total_cmp);
+    if let Some(f) = figures.get(figures.len() / 2) {
+        timings.push(format!(
+            "input to EPA urban/highway (3 SOCs each) and performance figures on the page: median {f} ms"
+        ));
+    }
     timings.push(format!(
         "input to redraw (one-mode-evt, FTP-75), {} single inputs: median {} ms, min {} ms, max {} ms",
         samples.len(),

@@ -49,6 +49,8 @@ struct Timing {
     plots_ms: f64,
     /// From the input event to the redrawn page, ms.
     redraw_ms: Option<f64>,
+    /// From the input event to the EPA and performance figures on the page, ms.
+    figures_ms: Option<f64>,
 }
 
 fn explore(config: &Config, doc: VehicleDoc, run: RunResult, cycle_name: &str) -> Explored {
@@ -165,6 +167,7 @@ pub fn Explore(ctx: Ctx) -> impl IntoView {
             sim_ms: t_plots - t_sim,
             plots_ms: t_done - t_plots,
             redraw_ms: None,
+            figures_ms: None,
         });
         // The EPA figures: urban, highway and performance in separate slices so the page stays
         // responsive; a newer input abandons them. They start once this run is on screen.
@@ -199,6 +202,8 @@ pub fn Explore(ctx: Ctx) -> impl IntoView {
                             }
                             perf.set(sim_core::analysis::performance(&doc).ok());
                             figures_busy.set(false);
+                            let ms = browser::now_ms() - t0;
+                            timing.update(|t| t.figures_ms = Some(ms));
                         },
                         Duration::ZERO,
                     );
@@ -395,10 +400,10 @@ fn Controls(
                 }
             >
                 <option value="kinematic" selected=move || ctx.config.with(|c| c.method == Method::Kinematic)>
-                    "Kinematic (follows the trace)"
+                    "Kinematic (exact trace)"
                 </option>
                 <option value="dynamic" selected=move || ctx.config.with(|c| c.method == Method::Dynamic)>
-                    "Dynamic (driver model)"
+                    "Dynamic (driver)"
                 </option>
             </select>
         </div>
@@ -733,7 +738,13 @@ fn RunSummaryCard(
                 <strong data-testid="run-ms">
                     {move || timing.get().redraw_ms.map(|ms| format!("{ms:.0}")).unwrap_or_else(|| "…".into())}
                 </strong>
-                " ms."
+                " ms"
+                {move || timing.get().figures_ms.map(|ms| view! {
+                    "; the EPA tests and the performance figures "
+                    <span data-testid="figures-ms">{format!("{ms:.0}")}</span>
+                    " ms"
+                })}
+                "."
             </p>
         </div>
     }
