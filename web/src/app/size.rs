@@ -53,12 +53,16 @@ impl SizeState {
         });
     }
 
-    /// Loads a job: draws it when finished, else follows its events.
-    fn load(self, id: String) {
+    /// Loads a job: draws it when finished, else follows its events; `form`, when given, is
+    /// filled in with the job's problem.
+    fn load(self, id: String, form: Option<RwSignal<SizeForm>>) {
         leptos::task::spawn_local(async move {
             match browser::fetch("GET", &format!("/optimize/{id}"), None).await {
                 Ok((200, body)) => match JobView::parse(&body) {
                     Ok(job) => {
+                        if let Some((form, f)) = form.zip(SizeForm::from_request(&job.request)) {
+                            form.set(f);
+                        }
                         let snap = job.snapshot();
                         self.snapshot.set(Some(snap.clone()));
                         if snap.is_final() {
@@ -103,7 +107,7 @@ impl SizeState {
                     self.snapshot.set(Some(snap));
                     if done {
                         self.stream.set_value(None);
-                        self.load(id.clone());
+                        self.load(id.clone(), None);
                         self.refresh_jobs();
                     }
                 }
@@ -112,7 +116,7 @@ impl SizeState {
         let on_error = move || {
             // The stream ended or broke: ask once for the job's state.
             self.stream.set_value(None);
-            self.load(id.clone());
+            self.load(id.clone(), None);
         };
         match EventStream::open(&url, &["progress", "status"], on_data, on_error) {
             Ok(s) => self.stream.set_value(Some(s)),
@@ -168,7 +172,7 @@ pub fn Size(ctx: Ctx, active: Signal<bool>) -> impl IntoView {
             started.set_value(true);
             st.refresh_jobs();
             if let Some(id) = ctx.config.with_untracked(|c| c.job.clone()) {
-                st.load(id);
+                st.load(id, Some(form));
             }
         }
     });
@@ -495,7 +499,7 @@ pub fn Size(ctx: Ctx, active: Signal<bool>) -> impl IntoView {
                                                     ctx.config.update(|c| c.job = Some(id.clone()));
                                                     st.drawn.set(None);
                                                     st.error.set(None);
-                                                    st.load(id.clone());
+                                                    st.load(id.clone(), Some(form));
                                                 }
                                             >
                                                 <span class=format!("status {}", j.status)>{j.status.clone()}</span>

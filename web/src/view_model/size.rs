@@ -103,6 +103,49 @@ impl SizeForm {
         }
     }
 
+    /// The form of a submitted request (`GET /optimize/{id}`'s `request`), defaults filling
+    /// what it leaves out.
+    pub fn from_request(request: &Value) -> Option<SizeForm> {
+        let arch = ArchId::parse(request.get("arch")?.as_str()?).ok()?;
+        let mut f = SizeForm::defaults(arch);
+        let pair = |key: &str| -> Option<[f64; 2]> {
+            let a = request.get(key)?.as_array()?;
+            Some([a.first()?.as_f64()?, a.get(1)?.as_f64()?])
+        };
+        if let Some([a, b]) = pair("torque_nm") {
+            f.torque = [input_text(a, 1), input_text(b, 1)];
+        }
+        if let Some([a, b]) = pair("speed_rpm") {
+            f.speed = [input_text(a, 0), input_text(b, 0)];
+        }
+        if let Some([a, b]) = pair("grid") {
+            f.grid = [input_text(a, 0), input_text(b, 0)];
+        }
+        for (key, slot) in [("method", &mut f.method), ("objective", &mut f.objective)] {
+            if let Some(v) = request.get(key).and_then(Value::as_str) {
+                *slot = v.to_string();
+            }
+        }
+        if let Some(v) = request.get("mass_kg_per_kw").and_then(Value::as_f64) {
+            f.mass_kg_per_kw = input_text(v, 2);
+        }
+        if let Some(changes) = request.get("constraints").and_then(Value::as_object) {
+            for c in &mut f.constraints {
+                match changes.get(c.key) {
+                    Some(Value::Null) => c.enabled = false,
+                    Some(bound) => {
+                        if let Some(v) = bound.get(c.kind).and_then(Value::as_f64) {
+                            c.enabled = true;
+                            c.value = input_text(v, 2);
+                        }
+                    }
+                    None => {}
+                }
+            }
+        }
+        Some(f)
+    }
+
     /// The `POST /optimize` body, or the problems by form field (`torque`, `grid`, ...).
     /// `vehicle` holds document overrides (e.g. the mass explored), merged by the server.
     pub fn request(&self, vehicle: Option<Value>) -> Result<Value, Vec<(String, String)>> {
@@ -957,6 +1000,19 @@ pub fn pareto_plot(report: &Report) -> Option<Pickable> {
         my0 = my0.min(e.urban_mpg);
         my1 = my1.max(e.urban_mpg);
     }
+    let t_limit = report
+        .problem
+        .constraints
+        .get("t_0_96_kph_s")
+        .copied()
+        .flatten()
+        .and_then(|b| b.max);
+    // The 0-96 bound in view when it is near the designs.
+    if let Some(l) = t_limit {
+        if l > tx1 && l < tx1 + (tx1 - tx0).max(0.5) {
+            tx1 = l + 0.02 * (l - tx0);
+        }
+    }
     let (tx0, tx1) = nice_range(tx0, tx1, 5);
     let (my0, my1) = nice_range(my0, my1, 5);
     let mut c = Chart::new(
@@ -1127,6 +1183,9 @@ mod tests {
         let body = f
             .request(Some(json!({"mass_kg": 1800.0})))
             .expect("valid form");
+        // A submitted request fills the form back in.
+        assert_eq!(SizeForm::from_request(&body).as_ref(), Some(&f));
+        assert!(SizeForm::from_request(&json!({"arch": "warp"})).is_none());
         assert_eq!(body["arch"], "one-mode-evt");
         assert_eq!(body["grid"], json!([2, 3]));
         assert_eq!(body["constraints"]["t_0_96_kph_s"], json!({"max": 9.9}));
