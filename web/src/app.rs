@@ -64,10 +64,12 @@ pub fn App() -> impl IntoView {
         custom: RwSignal::new(None),
         pinned: RwSignal::new(None),
     };
-    // The address bar follows the configuration.
+    // The address bar and the title follow the configuration.
     Effect::new(move |_| {
         let q = ctx.config.with(Config::to_query);
         browser::replace_query(&q);
+        let (tab, arch) = ctx.config.with(|c| (c.tab, c.arch));
+        document().set_title(&format!("hevlab · {} · {}", tab.label(), arch.name()));
     });
     let tab = Memo::new(move |_| ctx.config.with(|c| c.tab));
     let copied = RwSignal::new(false);

@@ -232,9 +232,10 @@ pub fn Explore(ctx: Ctx) -> impl IntoView {
     view! {
         <div class="explore">
             <aside class="controls card" aria-label="Design">
+                <a class="skip" href="#results">"Jump to the results ↓"</a>
                 <Controls ctx=ctx problems=problems mark_input=mark_input />
             </aside>
-            <div class="results">
+            <div class="results" id="results">
                 <div class="arch-note">
                     <h1 data-testid="vehicle-name">{move || arch.get().name()}</h1>
                     <p class="explain">{move || explain::architecture(arch.get())}</p>
