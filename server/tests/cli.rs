@@ -379,13 +379,15 @@ fn compare_json_is_table_1_with_the_papers_values() {
 #[test]
 fn motor_flags_resize_a_hybrids_traction_machine() {
     let perf = |extra: &[&str]| {
-        let mut args = vec!["performance", "--arch", "strong-c-isg", "--json"];
+        let mut args = vec!["performance", "--arch", "two-mode-evt", "--json"];
         args.extend_from_slice(extra);
         stdout_json(&hevlab(&args))
     };
     let base = perf(&[]);
     let small = perf(&["--motor-torque", "40", "--motor-speed", "8000"]);
-    // The strong C-ISG launches on its machine: a much smaller one is slower off the line.
+    // In the two-mode EVT the traction machine (MG2) carries the launch torque even with the
+    // battery at its floor: a much smaller one is slower off the line. (The strong C-ISG's
+    // performance, rated at the SOC floor, does not depend on its machine: the engine drives.)
     assert!(
         small["t_0_48_kph_s"].as_f64() > base["t_0_48_kph_s"].as_f64(),
         "{small} vs {base}"
