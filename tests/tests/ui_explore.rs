@@ -236,6 +236,7 @@ async fn explore_share_compare_and_size_through_the_ui() {
     if skip_browser() {
         return;
     }
+    let _ = std::fs::remove_file(artifacts().join("ui-failure.png"));
     let server = Server::start(&hevlab_bin(), &web_dir());
     let driver = Driver::start();
     let profile = fresh_temp_dir("chromium-ui");
