@@ -349,7 +349,7 @@ fn optimal_speed_line(e: &Engine) -> UniformTable1 {
             return e.idle_speed;
         }
         let mut best = (f64::INFINITY, e.idle_speed);
-        let n_w = 40;
+        let n_w = 24;
         for j in 0..=n_w {
             let w = e.idle_speed + (e.peak_power_speed - e.idle_speed) * j as f64 / n_w as f64;
             let t = p / w;
