@@ -104,5 +104,25 @@ impl fmt::Display for SimError {
 
 impl std::error::Error for SimError {}
 
+/// Pushes an [`SimError::InvalidField`] for `{prefix}.{name}` (just `name` for an empty prefix)
+/// unless `value` is finite and within `lo..=hi`. Used by every document's `validate`.
+pub(crate) fn check_prefixed(
+    errors: &mut Vec<SimError>,
+    prefix: &str,
+    name: &str,
+    value: f64,
+    lo: f64,
+    hi: f64,
+) {
+    if !(value.is_finite() && value >= lo && value <= hi) {
+        let field = if prefix.is_empty() {
+            name.to_string()
+        } else {
+            format!("{prefix}.{name}")
+        };
+        errors.push(SimError::invalid(field, value, format!("{lo}..={hi}")));
+    }
+}
+
 /// Result alias used throughout `sim-core`.
 pub type Result<T> = std::result::Result<T, SimError>;

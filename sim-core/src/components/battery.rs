@@ -86,16 +86,7 @@ pub struct BatteryDoc {
     pub max_discharge_power_w: f64,
 }
 
-fn check(errors: &mut Vec<SimError>, prefix: &str, name: &str, value: f64, lo: f64, hi: f64) {
-    if !(value.is_finite() && value >= lo && value <= hi) {
-        let field = if prefix.is_empty() {
-            name.to_string()
-        } else {
-            format!("{prefix}.{name}")
-        };
-        errors.push(SimError::invalid(field, value, format!("{lo}..={hi}")));
-    }
-}
+use crate::error::check_prefixed as check;
 
 impl BatteryDoc {
     /// Every out-of-range field, named `{prefix}.{field}` (just `{field}` for an empty prefix).

@@ -79,16 +79,7 @@ pub struct ElectricMachineDoc {
     pub rotor_inertia_kg_m2: f64,
 }
 
-fn check(errors: &mut Vec<SimError>, prefix: &str, name: &str, value: f64, lo: f64, hi: f64) {
-    if !(value.is_finite() && value >= lo && value <= hi) {
-        let field = if prefix.is_empty() {
-            name.to_string()
-        } else {
-            format!("{prefix}.{name}")
-        };
-        errors.push(SimError::invalid(field, value, format!("{lo}..={hi}")));
-    }
-}
+use crate::error::check_prefixed as check;
 
 impl ElectricMachineDoc {
     /// Every out-of-range field, named `{prefix}.{field}` (just `{field}` for an empty prefix).
