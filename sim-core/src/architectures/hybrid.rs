@@ -15,10 +15,11 @@
 //! system loss of the paper's eq. 4 is applied:
 //! `w_e·L_engine + w_m·L_machines + w_t·L_transmission + w_b·I²R + (w_c1 + w_c2·(SOC − SOC_target))·I·V`.
 //! Hard limits: machine torque envelopes and speeds, battery power limits, SOC window
-//! (no discharge beyond the accessories below `soc_min`, no charge above `soc_max`).
+//! (no propulsion from the battery at `soc_min`, no charging at `soc_max`).
 //! Accessories are electric in every hybrid (the paper: "electrically powered to maintain the
 //! auxiliary functions during engine turn-off"). Engine starts draw cranking energy from the
-//! battery; mild hybrids stop the engine at rest and below lock-up speed when coasting.
+//! battery, plus restart fuel; mild hybrids stop the engine at rest and below the coast
+//! lock-up speed.
 
 use super::conventional::{Conventional, PowertrainState, StepDemand, StepEnergy, StepResult};
 use super::ArchId;
