@@ -87,15 +87,15 @@ pub fn max_wheel_force(veh: &Conventional, v: f64, grade: f64) -> f64 {
     best.min(veh.chassis.traction_limit_n(0.0, grade))
 }
 
-/// Top speed, m/s: the highest speed where full-load force meets the road load.
-pub fn top_speed(veh: &Conventional) -> f64 {
-    let surplus = |v: f64| max_wheel_force(veh, v, 0.0) - veh.chassis.road_load(v, 0.0).total_n();
-    let mut v = 100.0;
-    while v > 0.0 && surplus(v) < 0.0 {
-        v -= 0.5;
+/// The highest `x` with `surplus(x) >= 0`: scan down from `start` by `step` to the first
+/// non-negative point, then bisect the step above it `iters` times.
+fn highest_crossing(surplus: impl Fn(f64) -> f64, start: f64, step: f64, iters: u32) -> f64 {
+    let mut x = start;
+    while x > 0.0 && surplus(x) < 0.0 {
+        x -= step;
     }
-    let (mut lo, mut hi) = (v, v + 0.5);
-    for _ in 0..40 {
+    let (mut lo, mut hi) = (x.max(0.0), x + step);
+    for _ in 0..iters {
         let mid = 0.5 * (lo + hi);
         if surplus(mid) >= 0.0 {
             lo = mid;
@@ -106,22 +106,33 @@ pub fn top_speed(veh: &Conventional) -> f64 {
     lo
 }
 
-/// Steepest grade held at steady speed `v`, % (rise over run).
-pub fn gradeability_pct(veh: &Conventional, v: f64) -> f64 {
-    let surplus = |g: f64| max_wheel_force(veh, v, g) - veh.chassis.road_load(v, g).total_n();
-    let (mut lo, mut hi) = (0.0, 1.0);
-    if surplus(0.0) < 0.0 {
+/// The largest grade in 0..1 that `holds`, by bisection (0 when even level road does not).
+fn steepest_grade(holds: impl Fn(f64) -> bool, iters: u32) -> f64 {
+    if !holds(0.0) {
         return 0.0;
     }
-    for _ in 0..50 {
+    let (mut lo, mut hi) = (0.0, 1.0);
+    for _ in 0..iters {
         let mid = 0.5 * (lo + hi);
-        if surplus(mid) >= 0.0 {
+        if holds(mid) {
             lo = mid;
         } else {
             hi = mid;
         }
     }
-    100.0 * lo
+    lo
+}
+
+/// Top speed, m/s: the highest speed where full-load force meets the road load.
+pub fn top_speed(veh: &Conventional) -> f64 {
+    let surplus = |v: f64| max_wheel_force(veh, v, 0.0) - veh.chassis.road_load(v, 0.0).total_n();
+    highest_crossing(surplus, 100.0, 0.5, 40)
+}
+
+/// Steepest grade held at steady speed `v`, % (rise over run).
+pub fn gradeability_pct(veh: &Conventional, v: f64) -> f64 {
+    let holds = |g: f64| max_wheel_force(veh, v, g) >= veh.chassis.road_load(v, g).total_n();
+    100.0 * steepest_grade(holds, 50)
 }
 
 struct Launch {
@@ -340,41 +351,19 @@ fn hybrid_performance(h: &Hybrid, arch: ArchId) -> PerformanceReport {
         hybrid_force(h, &mut s, v, grade, 1.0, STEADY_DT_S).min(c.traction_limit_n(0.0, grade))
     };
     let surplus = |v: f64| sustained(v, 0.0) - c.road_load(v, 0.0).total_n();
-    // Highest crossing: coarse scan down from 80 m/s, then bisect to 1 mm/s.
-    let mut vt = 80.0;
-    while vt > 0.0 && surplus(vt) < 0.0 {
-        vt -= 5.0;
-    }
-    let (mut lo, mut hi) = (vt.max(0.0), vt + 5.0);
-    for _ in 0..13 {
-        let mid = 0.5 * (lo + hi);
-        if surplus(mid) >= 0.0 {
-            lo = mid;
-        } else {
-            hi = mid;
-        }
-    }
+    // Coarse scan down from 80 m/s, then bisect to 1 mm/s.
+    let top = highest_crossing(surplus, 80.0, 5.0, 13);
     let v88 = kph_to_mps(88.5);
-    let (mut glo, mut ghi) = (0.0, 1.0);
-    if sustained(v88, 0.0) >= c.road_load(v88, 0.0).total_n() {
-        for _ in 0..20 {
-            let mid = 0.5 * (glo + ghi);
-            if sustained(v88, mid) >= c.road_load(v88, mid).total_n() {
-                glo = mid;
-            } else {
-                ghi = mid;
-            }
-        }
-    }
+    let grade = steepest_grade(|g| sustained(v88, g) >= c.road_load(v88, g).total_n(), 20);
     PerformanceReport {
         arch,
-        top_speed_kph: mps_to_kph(lo),
+        top_speed_kph: mps_to_kph(top),
         peak_accel_mps2: peak,
         time_to_peak_accel_s: t_peak,
         t_0_48_kph_s: times[0],
         t_0_96_kph_s: times[1],
         t_80_129_kph_s: times[3] - times[2],
-        gradeability_pct_at_88_kph: 100.0 * glo,
+        gradeability_pct_at_88_kph: 100.0 * grade,
     }
 }
 

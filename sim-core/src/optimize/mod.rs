@@ -445,8 +445,7 @@ pub fn cancelled() -> SimError {
 
 /// Penalized cost for the refinement: −mpg plus 2 mpg per unit of relative violation; outside
 /// the bounds, a steep wall.
-fn penalized(problem: &SizingProblem, e: &Evaluation) -> f64 {
-    let _ = problem;
+fn penalized(e: &Evaluation) -> f64 {
     let mut cost = if e.objective_mpg.is_finite() {
         -e.objective_mpg
     } else {
@@ -491,7 +490,7 @@ impl CostFunction for RefineProblem<'_, '_> {
             .pop()
             .unwrap_or_else(|| Err(cancelled()))
             .map_err(|e| argmin::core::Error::msg(e.to_string()))?;
-        let c = penalized(pr, &e);
+        let c = penalized(&e);
         self.path.borrow_mut().push(e);
         let mut done = self.done.borrow_mut();
         *done += 1;
