@@ -13,7 +13,7 @@ use serde::Serialize;
 use serde_json::Value;
 use sim_core::analysis::{fuel_economy, performance};
 use sim_core::cycles::parse_csv;
-use sim_core::optimize::{Objective, Progress, SearchMethod};
+use sim_core::optimize::{Objective, ParetoSearch, Progress, SearchMethod};
 use sim_core::presets::preset;
 use sim_core::sim::{simulate, Method, SimOptions};
 use sim_core::{ArchId, Cycle, SimError, VehicleDoc};
@@ -129,15 +129,43 @@ pub struct OptimizeArgs {
     /// Added vehicle mass per kW of rated power above the baseline machine's (default 0).
     #[arg(long, value_name = "KG_PER_KW")]
     pub mass_kg_per_kw: Option<f64>,
+    /// EVTs: hold MG1 at its baseline rating instead of rescaling it with the traction machine
+    /// (the default follows the paper's one machine design used twice).
+    #[arg(long)]
+    pub fixed_generator: bool,
+    /// NSGA-II population per generation, 4..=64 (default 12).
+    #[arg(long, value_name = "N")]
+    pub pareto_population: Option<usize>,
+    /// NSGA-II generations, 0..=30 (default 6; 0 turns the search off).
+    #[arg(long, value_name = "N")]
+    pub pareto_generations: Option<usize>,
+    /// NSGA-II random seed (default 1): the same seed gives the same designs.
+    #[arg(long, value_name = "SEED")]
+    pub seed: Option<u64>,
     /// Evaluation threads (default: one per core).
     #[arg(long, value_name = "N", default_value_t = 0)]
     pub threads: usize,
     /// Print JSON instead of a table.
     #[arg(long)]
     pub json: bool,
-    /// Include the whole grid surface, the Pareto front and the refinement path in the JSON.
+    /// Include the whole grid surface, the Pareto front, the NSGA-II designs and the
+    /// refinement path in the JSON.
     #[arg(long)]
     pub full: bool,
+}
+
+/// The NSGA-II settings the flags ask for (`None`: every default).
+fn pareto_settings(args: &OptimizeArgs) -> Option<ParetoSearch> {
+    if args.pareto_population.is_none() && args.pareto_generations.is_none() && args.seed.is_none()
+    {
+        return None;
+    }
+    let d = ParetoSearch::default();
+    Some(ParetoSearch {
+        population: args.pareto_population.unwrap_or(d.population),
+        generations: args.pareto_generations.unwrap_or(d.generations),
+        seed: args.seed.unwrap_or(d.seed),
+    })
 }
 
 fn parse_range(s: &str) -> Result<[f64; 2], String> {
@@ -515,6 +543,8 @@ fn run_optimize(args: &OptimizeArgs) -> Result<(), CliError> {
             method: args.method,
             refine_iterations: args.refine_iterations,
             mass_kg_per_kw: args.mass_kg_per_kw,
+            generator_follows_motor: args.fixed_generator.then_some(false),
+            pareto: pareto_settings(args),
             ..OptimizeRequest::for_arch(*arch)
         })
         .collect();

@@ -36,6 +36,7 @@ use utoipa::OpenApi;
         optimize::BoundSchema,
         optimize::ObjectiveSchema,
         optimize::SearchMethodSchema,
+        optimize::ParetoSchema,
         optimize::SimMethodSchema,
         optimize::PaperSizing,
         store::Status,

@@ -9,8 +9,8 @@ use serde::{Deserialize, Deserializer, Serialize};
 use serde_json::Value;
 use sim_core::analysis::fuel_economy;
 use sim_core::optimize::{
-    cancelled, evaluate, run, Bound, DesignPoint, Evaluation, Objective, Progress, SearchMethod,
-    SizingProblem, SizingResult,
+    cancelled, evaluate, run, Bound, DesignPoint, Evaluation, Objective, ParetoSearch, Progress,
+    SearchMethod, SizingProblem, SizingResult,
 };
 use sim_core::presets::{conventional, preset};
 use sim_core::sim::Method;
@@ -67,6 +67,16 @@ pub struct OptimizeRequest {
     /// (default 0, as in the paper).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub mass_kg_per_kw: Option<f64>,
+    /// Rescale the EVTs' MG1 by the same torque and speed factors as the traction machine
+    /// (default `true`: the paper's EVTs use one machine design twice). No effect on the
+    /// single-machine hybrids.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub generator_follows_motor: Option<bool>,
+    /// NSGA-II search of the urban mpg / 0-96 km/h trade-off (default population 12,
+    /// 6 generations, seed 1; `generations: 0` turns it off).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[schema(value_type = Option<ParetoSchema>)]
+    pub pareto: Option<ParetoSearch>,
     /// Changes to the paper's constraints (eqs. 11-13), merged by name; `null` removes one.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub constraints: Option<ConstraintChanges>,
@@ -128,6 +138,18 @@ pub struct BoundSchema {
     min: Option<f64>,
     /// Highest allowed value.
     max: Option<f64>,
+}
+
+/// Schema of `sim_core::optimize::ParetoSearch`.
+#[derive(ToSchema)]
+#[allow(dead_code)]
+pub struct ParetoSchema {
+    /// Designs per generation, 4..=64.
+    population: u32,
+    /// Generations, 0..=30 (0 turns the search off).
+    generations: u32,
+    /// Random seed: the same seed gives the same designs.
+    seed: u64,
 }
 
 /// Schema of `sim_core::optimize::Objective`.
@@ -225,6 +247,12 @@ impl OptimizeRequest {
         if let Some(k) = self.mass_kg_per_kw {
             p.mass_kg_per_kw = k;
         }
+        if let Some(f) = self.generator_follows_motor {
+            p.generator_follows_motor = f;
+        }
+        if let Some(s) = self.pareto {
+            p.pareto = s;
+        }
         if let Some(c) = &self.constraints {
             let slots = [
                 (c.t_0_96_kph_s, &mut p.constraints.t_0_96_kph_s),
@@ -276,15 +304,10 @@ fn check_bounds(p: &SizingProblem) -> Result<(), SimError> {
     Ok(())
 }
 
-/// Evaluations a run of `problem` plans (the grid, the baseline machine, the refinement
-/// budget), as `sim_core::optimize::run` counts them.
+/// Evaluations a run of `problem` plans (the baseline machine, the grid, the NSGA-II search,
+/// the refinement budget), as `sim_core::optimize::run` counts them.
 pub fn planned_evaluations(problem: &SizingProblem) -> usize {
-    let refine = if problem.method == SearchMethod::GridRefine {
-        problem.refine_iterations as usize * 3 + 3
-    } else {
-        0
-    };
-    problem.grid[0] * problem.grid[1] + 1 + refine
+    problem.planned_evaluations()
 }
 
 /// The conventional vehicle's urban mpg (kinematic), computed once per process.
@@ -432,6 +455,10 @@ pub struct ProblemReport {
     pub method: SearchMethod,
     /// Nelder-Mead budget, iterations.
     pub refine_iterations: u64,
+    /// MG1 rescaled with the traction machine (EVTs).
+    pub generator_follows_motor: bool,
+    /// NSGA-II settings.
+    pub pareto: ParetoSearch,
     /// Constraints in force.
     pub constraints: sim_core::optimize::Constraints,
 }
@@ -443,8 +470,10 @@ pub struct Surface {
     pub grid: [usize; 2],
     /// Every grid design, torque-major (`grid[0]` rows of `grid[1]`).
     pub surface: Vec<Evaluation>,
-    /// Non-dominated designs: urban mpg (max) against 0-96 km/h time (min).
+    /// Non-dominated designs of the whole run: urban mpg (max) against 0-96 km/h time (min).
     pub pareto: Vec<Evaluation>,
+    /// Designs the NSGA-II search evaluated, generation by generation.
+    pub nsga2: Vec<Evaluation>,
     /// Designs the refinement visited, in order.
     pub refine_path: Vec<Evaluation>,
 }
@@ -505,12 +534,15 @@ impl OptimizeReport {
                 objective: problem.objective,
                 method: problem.method,
                 refine_iterations: problem.refine_iterations,
+                generator_follows_motor: problem.generator_follows_motor,
+                pareto: problem.pareto,
                 constraints: problem.constraints,
             },
             full: full.then_some(Surface {
                 grid: result.grid,
                 surface: result.surface,
                 pareto: result.pareto,
+                nsga2: result.nsga2,
                 refine_path: result.refine_path,
             }),
         })
@@ -550,7 +582,10 @@ mod tests {
         let base = SizingProblem::around_baseline(preset(ArchId::BIsg).expect("preset"))
             .expect("a hybrid");
         assert_eq!(p, base);
-        assert_eq!(planned_evaluations(&p), 20 * 20 + 1 + 25 * 3 + 3);
+        assert_eq!(
+            planned_evaluations(&p),
+            20 * 20 + 1 + (1 + 12 * 6) + 25 * 3 + 3
+        );
     }
 
     #[test]
@@ -559,7 +594,9 @@ mod tests {
             "arch": "strong-c-isg", "grid": [3, 4], "torque_nm": [60, 200],
             "speed_rpm": [8000, 22000], "vehicle": {"mass_kg": 1738},
             "constraints": {"t_0_96_kph_s": {"max": 11.0}, "top_speed_kph": null},
-            "method": "grid", "objective": "charge-sustaining"
+            "method": "grid", "objective": "charge-sustaining",
+            "pareto": {"population": 6, "generations": 2, "seed": 3},
+            "generator_follows_motor": false
         }))
         .problem()
         .expect("valid");
@@ -572,7 +609,10 @@ mod tests {
         assert_eq!(p.constraints.top_speed_kph, None);
         // Untouched constraints keep the paper's bounds.
         assert_eq!(p.constraints.t_80_129_kph_s.and_then(|b| b.max), Some(10.4));
-        assert_eq!(planned_evaluations(&p), 13);
+        assert_eq!(p.pareto.seed, 3);
+        assert!(!p.generator_follows_motor);
+        // Baseline + 3 × 4 grid + NSGA-II (1 discovery + 6 × 2).
+        assert_eq!(planned_evaluations(&p), 13 + 13);
     }
 
     #[test]
@@ -585,6 +625,12 @@ mod tests {
         assert_eq!(
             field(json!({"arch": "b-isg", "grid": [50, 5]})).as_deref(),
             Some("grid[0]")
+        );
+        assert_eq!(
+            field(json!({"arch": "b-isg",
+                         "pareto": {"population": 500, "generations": 2, "seed": 1}}))
+            .as_deref(),
+            Some("pareto.population")
         );
         assert_eq!(
             field(json!({"arch": "b-isg", "torque_nm": [0, 100]})).as_deref(),

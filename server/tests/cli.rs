@@ -223,7 +223,16 @@ fn unknown_method_fails() {
 #[test]
 fn optimize_json_has_the_issue_fields_and_no_surface() {
     let report = stdout_json(&hevlab(&[
-        "optimize", "--arch", "b-isg", "--grid", "2x2", "--method", "grid", "--json",
+        "optimize",
+        "--arch",
+        "b-isg",
+        "--grid",
+        "2x2",
+        "--method",
+        "grid",
+        "--pareto-generations",
+        "0",
+        "--json",
     ]));
     for key in [
         "rated_torque_nm",
@@ -270,9 +279,73 @@ fn optimize_json_has_the_issue_fields_and_no_surface() {
 }
 
 #[test]
+fn optimize_nsga2_flags_set_the_search_and_a_seed_repeats_it() {
+    let args = [
+        "optimize",
+        "--arch",
+        "b-isg",
+        "--grid",
+        "2x2",
+        "--method",
+        "grid",
+        "--pareto-population",
+        "4",
+        "--pareto-generations",
+        "2",
+        "--seed",
+        "9",
+        "--json",
+        "--full",
+    ];
+    let a = stdout_json(&hevlab(&args));
+    // Baseline, 2 × 2 grid, NSGA-II: 1 discovery design + 4 × 2.
+    assert_eq!(a["simulations"], 1 + 4 + 9);
+    assert_eq!(a["problem"]["pareto"]["seed"], 9);
+    let designs = |r: &Value| -> Vec<(f64, f64)> {
+        r["nsga2"]
+            .as_array()
+            .expect("--full has the NSGA-II designs")
+            .iter()
+            .map(|e| {
+                (
+                    e["rated_torque_nm"].as_f64().unwrap_or(f64::NAN),
+                    e["rated_speed_rpm"].as_f64().unwrap_or(f64::NAN),
+                )
+            })
+            .collect()
+    };
+    assert_eq!(designs(&a).len(), 9);
+    let b = stdout_json(&hevlab(&args));
+    assert_eq!(
+        designs(&a),
+        designs(&b),
+        "the same seed gives the same designs"
+    );
+    let stderr = stderr_of_failure(&hevlab(&[
+        "optimize",
+        "--arch",
+        "b-isg",
+        "--pareto-population",
+        "1000",
+    ]));
+    assert!(
+        stderr.contains("pareto.population") && stderr.contains("1000"),
+        "{stderr}"
+    );
+}
+
+#[test]
 fn optimize_all_is_an_array_of_the_five_hybrids() {
     let out = hevlab(&[
-        "optimize", "--all", "--grid", "2x2", "--method", "grid", "--json",
+        "optimize",
+        "--all",
+        "--grid",
+        "2x2",
+        "--method",
+        "grid",
+        "--pareto-generations",
+        "0",
+        "--json",
     ]);
     let reports = stdout_json(&out);
     let archs: Vec<&str> = reports

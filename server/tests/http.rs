@@ -331,7 +331,8 @@ fn plain_request(method: &str, uri: &str) -> Request<Body> {
 
 /// The smallest real job: 2 × 2 grid, no refinement (5 designs).
 fn small_job(arch: &str) -> Value {
-    json!({"arch": arch, "grid": [2, 2], "method": "grid"})
+    json!({"arch": arch, "grid": [2, 2], "method": "grid",
+           "pareto": {"population": 4, "generations": 1, "seed": 1}})
 }
 
 /// Submits a job; answers its id.
@@ -382,7 +383,8 @@ async fn a_small_job_runs_to_done_with_its_result_and_surface() {
     .await;
     assert_eq!(job["status"], "done", "{job}");
     assert_eq!(job["arch"], "b-isg");
-    assert_eq!(job["progress"], json!({"done": 5, "total": 5}));
+    // Baseline, 2 × 2 grid, NSGA-II: 1 discovery design + 4.
+    assert_eq!(job["progress"], json!({"done": 10, "total": 10}));
     assert_eq!(job["request"], small_job("b-isg"));
     assert!(job["finished_at"].is_string(), "{job}");
     let result = &job["result"];
@@ -401,7 +403,8 @@ async fn a_small_job_runs_to_done_with_its_result_and_surface() {
     assert!(result["optimum"]["feasible"].is_boolean());
     assert!(result["baseline"]["urban_mpg"].is_number());
     assert!(result["binding_constraints"].is_array());
-    assert_eq!(result["simulations"], 5);
+    assert_eq!(result["simulations"], 10);
+    assert_eq!(result["nsga2"].as_array().map(Vec::len), Some(5));
     assert!(result["elapsed_s"].is_number());
     assert_eq!(result["surface"].as_array().map(Vec::len), Some(4));
     assert_eq!(result["grid"], json!([2, 2]));
@@ -465,7 +468,8 @@ async fn the_event_stream_follows_a_job_to_its_end() {
     );
     let id = submit(
         &state,
-        &json!({"arch": "mild-c-isg", "grid": [3, 3], "method": "grid"}),
+        &json!({"arch": "mild-c-isg", "grid": [3, 3], "method": "grid",
+                "pareto": {"population": 4, "generations": 0, "seed": 1}}),
     )
     .await;
     let response = app(state.clone())

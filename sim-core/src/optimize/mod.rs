@@ -4,9 +4,18 @@
 //! `sim-core` has no threads: the caller supplies a batch evaluator (the server maps it over a
 //! rayon pool, the browser runs it in a loop), and a progress callback that can cancel.
 //! Methods: a full-factorial grid (the whole surface and its feasible region, the paper's
-//! Fig. 5), then local refinement of the best feasible grid point with `argmin`'s Nelder-Mead
-//! on a penalized objective; the Pareto front of urban mpg against 0-96 km/h time is the set of
-//! non-dominated evaluated designs.
+//! Fig. 5); an NSGA-II search of the urban mpg / 0-96 km/h trade-off ([`pareto`]); then local
+//! refinement of the best feasible design with `argmin`'s Nelder-Mead on a penalized objective.
+//! The optimum is the best feasible design any of them evaluated, and the Pareto front the
+//! non-dominated set of all of them.
+//!
+//! ## The EVTs' second machine
+//! The paper gives both EVTs "two electric machines (25.1 kW rated power, 14000 rpm rated
+//! speed, and 90 N-m rated torque)" (sections 3.5, 3.6): one machine design used twice. By
+//! default ([`SizingProblem::generator_follows_motor`]) a sized design therefore rescales MG1
+//! by the same torque and speed factors as MG2. Holding MG1 at its baseline instead caps the
+//! input split's low-speed power at MG1's 25 kW, and no one-mode design then reaches
+//! 96 km/h in 9.9 s.
 
 use crate::analysis::fuel_economy::{cycle_economy, URBAN_ADJUSTMENT};
 use crate::analysis::performance::{performance, PerformanceReport};
@@ -15,6 +24,10 @@ use crate::cycles::Cycle;
 use crate::error::{Result, SimError};
 use crate::sim::Method;
 use crate::vehicle::VehicleDoc;
+pub mod pareto;
+
+pub use pareto::{non_dominated, ParetoSearch};
+
 use argmin::core::{CostFunction, Executor};
 use argmin::solver::neldermead::NelderMead;
 use serde::{Deserialize, Serialize};
@@ -125,6 +138,12 @@ pub struct SizingProblem {
     /// motor can only change the acceleration if the battery may drive it. (Table 1's figures
     /// are rated at the SOC floor, the sustained worst case.)
     pub performance_soc: Option<f64>,
+    /// Rescale the EVTs' MG1 with the traction machine (same torque and speed factors); no
+    /// effect on single-machine hybrids. Default `true`: the paper's EVTs use one machine
+    /// design twice.
+    pub generator_follows_motor: bool,
+    /// The NSGA-II search of the urban mpg / 0-96 km/h trade-off.
+    pub pareto: ParetoSearch,
 }
 
 /// Largest grid accepted (points per axis).
@@ -153,6 +172,8 @@ impl SizingProblem {
             sim_method: Method::Kinematic,
             refine_iterations: 25,
             performance_soc: Some(h.control.soc_target),
+            generator_follows_motor: true,
+            pareto: ParetoSearch::default(),
             vehicle,
         })
     }
@@ -195,6 +216,7 @@ impl SizingProblem {
                 "0..=20",
             ));
         }
+        self.pareto.validate()?;
         if self.refine_iterations > 200 {
             return Err(SimError::invalid(
                 "refine_iterations",
@@ -205,22 +227,43 @@ impl SizingProblem {
         Ok(())
     }
 
-    /// The vehicle with the traction machine resized (and the mass scaled, if asked).
+    /// The vehicle with the traction machine resized (MG1 with it, if
+    /// [`generator_follows_motor`](Self::generator_follows_motor)), and the mass scaled by the
+    /// change of all machines' rated power, if asked.
     pub fn vehicle_for(&self, d: DesignPoint) -> Result<VehicleDoc> {
         let mut doc = self.vehicle.clone();
-        let base_kw = rated_power_kw(&self.vehicle);
+        let base_kw = all_machines_power_kw(&self.vehicle);
         let h = doc.hybrid.as_mut().ok_or_else(|| {
             SimError::invalid("arch", self.vehicle.architecture, "a hybrid architecture")
         })?;
+        let torque_factor = d.rated_torque_nm / h.traction_machine.rated_torque_nm;
+        let speed_factor = d.rated_speed_rpm / h.traction_machine.rated_speed_rpm;
         h.traction_machine.rated_torque_nm = d.rated_torque_nm;
         h.traction_machine.rated_speed_rpm = d.rated_speed_rpm;
+        if self.generator_follows_motor {
+            if let Some(g) = h.generator.as_mut() {
+                g.rated_torque_nm *= torque_factor;
+                g.rated_speed_rpm *= speed_factor;
+            }
+        }
         if let Some(soc) = self.performance_soc {
             h.control.performance_soc = soc;
         }
-        let new_kw = rated_power_kw(&doc);
+        let new_kw = all_machines_power_kw(&doc);
         doc.mass_kg += self.mass_kg_per_kw * (new_kw - base_kw);
         doc.validate()?;
         Ok(doc)
+    }
+
+    /// Simulations a run plans: the baseline machine, the grid, the NSGA-II search and the
+    /// refinement budget (the refinement may stop sooner).
+    pub fn planned_evaluations(&self) -> usize {
+        let refine = if self.method == SearchMethod::GridRefine {
+            self.refine_iterations as usize * 3 + 3
+        } else {
+            0
+        };
+        1 + self.grid[0] * self.grid[1] + self.pareto.planned_evaluations() + refine
     }
 
     /// Every grid point, torque-major.
@@ -247,6 +290,20 @@ pub fn rated_power_kw(doc: &VehicleDoc) -> f64 {
         m.rated_torque_nm * crate::units::rpm_to_rad_per_s(m.rated_speed_rpm)
             / m.base_speed_ratio
             / 1000.0
+    })
+}
+
+/// Rated power of every machine of a document (traction machine and MG1), kW.
+fn all_machines_power_kw(doc: &VehicleDoc) -> f64 {
+    doc.hybrid.as_ref().map_or(0.0, |h| {
+        std::iter::once(&h.traction_machine)
+            .chain(h.generator.as_ref())
+            .map(|m| {
+                m.rated_torque_nm * crate::units::rpm_to_rad_per_s(m.rated_speed_rpm)
+                    / m.base_speed_ratio
+                    / 1000.0
+            })
+            .sum()
     })
 }
 
@@ -409,6 +466,8 @@ pub struct SizingResult {
     pub grid: [usize; 2],
     /// Non-dominated designs: urban mpg (max) against 0-96 km/h time (min).
     pub pareto: Vec<Evaluation>,
+    /// Designs the NSGA-II search evaluated, generation by generation.
+    pub nsga2: Vec<Evaluation>,
     /// Designs the refinement visited, in order.
     pub refine_path: Vec<Evaluation>,
     /// Why the refinement stopped early, if it did.
@@ -513,12 +572,7 @@ pub fn run(
 ) -> Result<SizingResult> {
     problem.validate()?;
     let pts = problem.grid_points();
-    let refine_budget = if problem.method == SearchMethod::GridRefine {
-        problem.refine_iterations as usize * 3 + 3
-    } else {
-        0
-    };
-    let total = pts.len() + 1 + refine_budget;
+    let total = problem.planned_evaluations();
     let mut done = 0usize;
     let mut cancel = false;
     // Baseline machine first, then the grid.
@@ -557,9 +611,15 @@ pub fn run(
             best
         }
     });
+    let nsga2 = pareto::nsga2(problem, eval, &mut done, total, progress)?;
+    for e in &nsga2 {
+        if better(e, &optimum) {
+            optimum = e.clone();
+        }
+    }
     let mut refine_path = Vec::new();
     let mut refine_note: Option<String> = None;
-    let mut simulations = surface.len() + 1;
+    let mut simulations = surface.len() + 1 + nsga2.len();
     if problem.method == SearchMethod::GridRefine && problem.refine_iterations > 0 {
         let nx = (optimum.rated_torque_nm - problem.torque_nm[0])
             / (problem.torque_nm[1] - problem.torque_nm[0]);
@@ -605,30 +665,13 @@ pub fn run(
             }
         }
     }
-    let mut pool: Vec<&Evaluation> = surface
+    let pool: Vec<&Evaluation> = surface
         .iter()
-        .chain(refine_path.iter())
+        .chain(&nsga2)
+        .chain(&refine_path)
         .chain(std::iter::once(&baseline))
         .collect();
-    pool.retain(|e| e.performance.t_0_96_kph_s.is_finite());
-    let mut pareto: Vec<Evaluation> = pool
-        .iter()
-        .filter(|a| {
-            !pool.iter().any(|b| {
-                b.objective_mpg >= a.objective_mpg
-                    && b.performance.t_0_96_kph_s <= a.performance.t_0_96_kph_s
-                    && (b.objective_mpg > a.objective_mpg
-                        || b.performance.t_0_96_kph_s < a.performance.t_0_96_kph_s)
-            })
-        })
-        .map(|e| (*e).clone())
-        .collect();
-    pareto.sort_by(|a, b| {
-        a.performance
-            .t_0_96_kph_s
-            .total_cmp(&b.performance.t_0_96_kph_s)
-    });
-    pareto.dedup_by(|a, b| a.design() == b.design());
+    let pareto = non_dominated(&pool);
     let binding = binding_constraints(problem, &optimum);
     Ok(SizingResult {
         arch: problem.vehicle.architecture,
@@ -641,6 +684,7 @@ pub fn run(
         surface,
         grid: problem.grid,
         pareto,
+        nsga2,
         refine_path,
         refine_note,
     })
@@ -708,6 +752,97 @@ mod tests {
         assert_eq!(a.surface.len(), 9);
         assert!(!a.pareto.is_empty());
         assert!(a.simulations >= 10);
+    }
+
+    #[test]
+    fn nsga2_is_deterministic_for_a_seed_and_its_front_is_non_dominated() {
+        let mut p = SizingProblem::around_baseline(b_isg()).unwrap();
+        p.grid = [2, 2];
+        p.method = SearchMethod::Grid;
+        p.pareto = ParetoSearch {
+            population: 4,
+            generations: 2,
+            seed: 7,
+        };
+        assert_eq!(p.planned_evaluations(), 1 + 4 + 9);
+        let run_with = |p: &SizingProblem| {
+            let mut eval = sequential(p);
+            run(p, &mut eval, &mut |_| true, None).unwrap()
+        };
+        let a = run_with(&p);
+        let b = run_with(&p);
+        assert_eq!(a.nsga2, b.nsga2);
+        assert_eq!(a.nsga2.len(), 9);
+        assert_eq!(a.simulations, 1 + 4 + 9);
+        for e in &a.nsga2 {
+            assert!((p.torque_nm[0]..=p.torque_nm[1]).contains(&e.rated_torque_nm));
+            assert!((p.speed_rpm[0]..=p.speed_rpm[1]).contains(&e.rated_speed_rpm));
+        }
+        p.pareto.seed = 8;
+        let c = run_with(&p);
+        assert_ne!(a.nsga2, c.nsga2, "another seed samples other designs");
+        let all: Vec<&Evaluation> = a.surface.iter().chain(&a.nsga2).collect();
+        assert!(!a.pareto.is_empty());
+        for f in &a.pareto {
+            assert!(!all.iter().any(|e| e.objective_mpg > f.objective_mpg
+                && e.performance.t_0_96_kph_s < f.performance.t_0_96_kph_s));
+        }
+        assert!(a.optimum.objective_mpg >= a.baseline.objective_mpg || !a.baseline.feasible);
+    }
+
+    #[test]
+    fn the_evt_generator_follows_the_motor_unless_told_not_to() {
+        let mut p = SizingProblem::around_baseline(crate::presets::one_mode_evt()).unwrap();
+        let base = p.vehicle.hybrid.clone().unwrap();
+        let d = DesignPoint {
+            rated_torque_nm: 2.0 * base.traction_machine.rated_torque_nm,
+            rated_speed_rpm: 1.5 * base.traction_machine.rated_speed_rpm,
+        };
+        let gen = |p: &SizingProblem| p.vehicle_for(d).unwrap().hybrid.unwrap().generator.unwrap();
+        let g0 = base.generator.clone().unwrap();
+        let g = gen(&p);
+        assert_eq!(g.rated_torque_nm, 2.0 * g0.rated_torque_nm);
+        assert_eq!(g.rated_speed_rpm, 1.5 * g0.rated_speed_rpm);
+        p.generator_follows_motor = false;
+        assert_eq!(gen(&p), g0);
+        // Mass scaling counts both machines: 3x the power of each at 1 kg/kW.
+        p.generator_follows_motor = true;
+        p.mass_kg_per_kw = 1.0;
+        let added = p.vehicle_for(d).unwrap().mass_kg - p.vehicle.mass_kg;
+        let both = 2.0 * rated_power_kw(&p.vehicle) * (3.0 - 1.0);
+        assert!((added - both).abs() < 1e-9, "{added} vs {both}");
+    }
+
+    #[test]
+    fn a_one_mode_evt_meets_the_constraints_only_with_mg1_sized_along() {
+        // The largest design of the default bounds (2x torque, 1.6x speed).
+        let mut p = SizingProblem::around_baseline(crate::presets::one_mode_evt()).unwrap();
+        let d = DesignPoint {
+            rated_torque_nm: p.torque_nm[1],
+            rated_speed_rpm: p.speed_rpm[1],
+        };
+        let along = evaluate(&p, d).unwrap();
+        assert!(along.feasible, "{:?}", along.violations);
+        p.generator_follows_motor = false;
+        let fixed = evaluate(&p, d).unwrap();
+        assert!(!fixed.feasible);
+        assert!(fixed
+            .violations
+            .iter()
+            .any(|v| v.constraint == "t_0_96_kph_s" && v.value > 10.5));
+    }
+
+    #[test]
+    fn bad_pareto_settings_name_the_field() {
+        let mut p = SizingProblem::around_baseline(b_isg()).unwrap();
+        p.pareto.population = 2;
+        assert_eq!(p.validate().unwrap_err().field(), Some("pareto.population"));
+        p.pareto.population = 8;
+        p.pareto.generations = 99;
+        assert_eq!(
+            p.validate().unwrap_err().field(),
+            Some("pareto.generations")
+        );
     }
 
     #[test]

@@ -118,7 +118,8 @@ pub const SIZING: &str = "Motor sizing, as in the paper's section 4: the server 
 
 /// The Pareto plot.
 pub const PARETO: &str = "The Pareto front: designs that no other design beats on both urban \
-    fuel economy and 0–96 km/h time. Moving along it trades one against the other.";
+    fuel economy and 0–96 km/h time. Moving along it trades one against the other. Besides the \
+    grid, a genetic search (NSGA-II, orange) breeds designs towards the front.";
 
 #[cfg(test)]
 mod tests {

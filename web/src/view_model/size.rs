@@ -521,9 +521,12 @@ pub struct Report {
     /// Every grid design, torque-major.
     #[serde(default)]
     pub surface: Vec<Eval>,
-    /// Non-dominated designs.
+    /// Non-dominated designs of the whole run.
     #[serde(default)]
     pub pareto: Vec<Eval>,
+    /// Designs the NSGA-II search evaluated.
+    #[serde(default)]
+    pub nsga2: Vec<Eval>,
 }
 
 /// `GET /optimize/{id}`: the job's state and, when done, its result.
@@ -987,6 +990,7 @@ pub fn pareto_plot(report: &Report) -> Option<Pickable> {
     let all: Vec<&Eval> = report
         .surface
         .iter()
+        .chain(&report.nsga2)
         .chain(&report.pareto)
         .filter(|e| e.performance.t_0_96_kph_s.is_finite() && e.urban_mpg.is_finite())
         .collect();
@@ -1058,6 +1062,12 @@ pub fn pareto_plot(report: &Report) -> Option<Pickable> {
         .unzip();
     c.dots(&ix, &iy, "#adb5bd", 3.0, 0.8);
     c.dots(&fx, &fy, "#5c7cfa", 3.0, 0.7);
+    let (nx, ny): (Vec<f64>, Vec<f64>) = report
+        .nsga2
+        .iter()
+        .map(|e| (e.performance.t_0_96_kph_s, e.urban_mpg))
+        .unzip();
+    c.dots(&nx, &ny, "#f08c00", 2.5, 0.8);
     let mut front: Vec<&Eval> = report.pareto.iter().collect();
     front.sort_by(|a, b| {
         a.performance
@@ -1078,6 +1088,9 @@ pub fn pareto_plot(report: &Report) -> Option<Pickable> {
     );
     c.legend("feasible", "#5c7cfa", Swatch::Dot);
     c.legend("infeasible", "#adb5bd", Swatch::Dot);
+    if !report.nsga2.is_empty() {
+        c.legend("NSGA-II designs", "#f08c00", Swatch::Dot);
+    }
     c.legend(
         "Pareto front",
         colors::ACHIEVED,
@@ -1236,6 +1249,8 @@ mod tests {
         let mut p = SizingProblem::around_baseline(doc).expect("problem");
         p.grid = [3, 3];
         p.method = SearchMethod::Grid;
+        p.pareto.population = 4;
+        p.pareto.generations = 2;
         let mut eval = sequential(&p);
         let r = run(&p, &mut eval, &mut |_| true, None).expect("sizing");
         let value = json!({
@@ -1249,6 +1264,7 @@ mod tests {
                         "constraints": p.constraints},
             "surface": r.surface,
             "pareto": r.pareto,
+            "nsga2": r.nsga2,
         });
         serde_json::from_value(value).expect("report parses")
     }
@@ -1270,6 +1286,8 @@ mod tests {
         assert!(hm.pick(0.0, 0.0).is_none());
         let pp = pareto_plot(&report).expect("pareto");
         assert!(pp.svg.contains("Pareto front"));
+        assert_eq!(report.nsga2.len(), 9);
+        assert!(pp.svg.contains("NSGA-II designs"));
         let lines = summary(&report);
         assert!(lines[0].1.contains("N·m"));
     }
