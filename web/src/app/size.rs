@@ -366,6 +366,32 @@ pub fn Size(ctx: Ctx, active: Signal<bool>) -> impl IntoView {
                     {text_input(form, "mass-per-kw", "Extra mass, kg per kW", |f| f.mass_kg_per_kw.clone(), |f, v| f.mass_kg_per_kw = v)}
                 </div>
                 {field_error("mass_kg_per_kw")}
+                <fieldset>
+                    <legend>"Pareto search (NSGA-II)"</legend>
+                    <div class="pair">
+                        {text_input(form, "pareto-population", "designs / generation", |f| f.pareto[0].clone(), |f, v| f.pareto[0] = v)}
+                        {text_input(form, "pareto-generations", "generations (0: off)", |f| f.pareto[1].clone(), |f, v| f.pareto[1] = v)}
+                        {text_input(form, "pareto-seed", "seed", |f| f.pareto[2].clone(), |f, v| f.pareto[2] = v)}
+                    </div>
+                    {field_error("pareto.population")}
+                    {field_error("pareto.generations")}
+                    {field_error("pareto.seed")}
+                </fieldset>
+                <Show when=move || form.with(|f| matches!(f.arch, ArchId::OneModeEvt | ArchId::TwoModeEvt))>
+                    <div class="field inline">
+                        <input
+                            type="checkbox"
+                            id="size-generator-follows"
+                            data-testid="size-generator-follows"
+                            prop:checked=move || form.with(|f| f.generator_follows_motor)
+                            on:change=move |ev| {
+                                let on = event_target_checked(&ev);
+                                form.update(|f| f.generator_follows_motor = on);
+                            }
+                        />
+                        <label for="size-generator-follows">"Size MG1 with MG2 (one machine design, as in the paper)"</label>
+                    </div>
+                </Show>
                 <div class="actions">
                     <button class="button primary" data-testid="size-run" disabled=running on:click=submit>
                         "Run on the server"

@@ -9,7 +9,7 @@ use super::svg::{
 use super::units::{fixed, input_text};
 use serde::Deserialize;
 use serde_json::{json, Map, Value};
-use sim_core::optimize::SizingProblem;
+use sim_core::optimize::{ParetoSearch, SizingProblem};
 use sim_core::presets::preset;
 use sim_core::ArchId;
 use std::fmt::Write;
@@ -50,6 +50,10 @@ pub struct SizeForm {
     pub constraints: Vec<ConstraintInput>,
     /// Added mass per kW above the baseline machine, kg/kW.
     pub mass_kg_per_kw: String,
+    /// NSGA-II: designs per generation, generations, seed.
+    pub pareto: [String; 3],
+    /// EVTs: MG1 rescaled with the traction machine.
+    pub generator_follows_motor: bool,
 }
 
 /// The hybrids (the conventional vehicle has no motor to size).
@@ -100,6 +104,15 @@ impl SizeForm {
                 c("peak_accel_mps2", "Peak acceleration", "min", "m/s²", 3.5),
             ],
             mass_kg_per_kw: "0".into(),
+            pareto: {
+                let d = ParetoSearch::default();
+                [
+                    d.population.to_string(),
+                    d.generations.to_string(),
+                    d.seed.to_string(),
+                ]
+            },
+            generator_follows_motor: true,
         }
     }
 
@@ -128,6 +141,23 @@ impl SizeForm {
         }
         if let Some(v) = request.get("mass_kg_per_kw").and_then(Value::as_f64) {
             f.mass_kg_per_kw = input_text(v, 2);
+        }
+        if let Some(pareto) = request.get("pareto") {
+            for (slot, key) in f
+                .pareto
+                .iter_mut()
+                .zip(["population", "generations", "seed"])
+            {
+                if let Some(v) = pareto.get(key).and_then(Value::as_u64) {
+                    *slot = v.to_string();
+                }
+            }
+        }
+        if let Some(v) = request
+            .get("generator_follows_motor")
+            .and_then(Value::as_bool)
+        {
+            f.generator_follows_motor = v;
         }
         if let Some(changes) = request.get("constraints").and_then(Value::as_object) {
             for c in &mut f.constraints {
@@ -199,6 +229,24 @@ impl SizeForm {
         if mass.is_finite() && !(0.0..=20.0).contains(&mass) {
             errs.push(("mass_kg_per_kw".into(), "0..=20 kg/kW".into()));
         }
+        let mut pareto = [0u64; 3];
+        for ((slot, text), (key, lo, hi)) in pareto.iter_mut().zip(&self.pareto).zip([
+            ("population", 4, ParetoSearch::MAX_POPULATION as u64),
+            ("generations", 0, ParetoSearch::MAX_GENERATIONS as u64),
+            ("seed", 0, u64::MAX),
+        ]) {
+            match text.trim().parse::<u64>() {
+                Ok(v) if (lo..=hi).contains(&v) => *slot = v,
+                _ => errs.push((
+                    format!("pareto.{key}"),
+                    if key == "seed" {
+                        format!("`{text}`: a whole number ≥ 0")
+                    } else {
+                        format!("`{text}`: a whole number {lo}..={hi}")
+                    },
+                )),
+            }
+        }
         if !errs.is_empty() {
             return Err(errs);
         }
@@ -211,6 +259,8 @@ impl SizeForm {
             "objective": self.objective,
             "constraints": Value::Object(constraints),
             "mass_kg_per_kw": mass,
+            "pareto": {"population": pareto[0], "generations": pareto[1], "seed": pareto[2]},
+            "generator_follows_motor": self.generator_follows_motor,
         });
         if let (Some(v), Some(obj)) = (vehicle, body.as_object_mut()) {
             obj.insert("vehicle".into(), v);
@@ -1193,6 +1243,8 @@ mod tests {
         f.grid = ["2".into(), "3".into()];
         f.method = "grid".into();
         f.constraints[3].enabled = false;
+        f.pareto = ["8".into(), "3".into(), "42".into()];
+        f.generator_follows_motor = false;
         let body = f
             .request(Some(json!({"mass_kg": 1800.0})))
             .expect("valid form");
@@ -1204,6 +1256,15 @@ mod tests {
         assert_eq!(body["constraints"]["t_0_96_kph_s"], json!({"max": 9.9}));
         assert_eq!(body["constraints"]["peak_accel_mps2"], Value::Null);
         assert_eq!(body["vehicle"]["mass_kg"], 1800.0);
+        assert_eq!(
+            body["pareto"],
+            json!({"population": 8, "generations": 3, "seed": 42})
+        );
+        assert_eq!(body["generator_follows_motor"], false);
+        f.pareto[0] = "2".into();
+        let errs = f.request(None).expect_err("population too small");
+        assert_eq!(errs[0].0, "pareto.population", "{errs:?}");
+        f.pareto[0] = "8".into();
         f.grid[0] = "1".into();
         f.torque = ["200".into(), "100".into()];
         let errs = f.request(None).expect_err("bad grid and torque");
