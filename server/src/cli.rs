@@ -649,11 +649,32 @@ fn short_report(r: &OptimizeReport) -> Value {
     })
 }
 
+/// Rank of each value, 1 for the largest (ties share the better rank); NaN ranks last.
+fn ranks(values: &[f64]) -> Vec<usize> {
+    let key = |v: f64| if v.is_nan() { f64::NEG_INFINITY } else { v };
+    values
+        .iter()
+        .map(|&v| 1 + values.iter().filter(|&&w| key(w) > key(v)).count())
+        .collect()
+}
+
 fn optimize_table(reports: &[OptimizeReport], elapsed_s: f64) -> String {
     let f = |x: f64, decimals: usize| format!("{x:.decimals$}");
+    let ours = ranks(
+        &reports
+            .iter()
+            .map(|r| r.optimum.evaluation.urban_mpg)
+            .collect::<Vec<_>>(),
+    );
+    let paper_mpg: Vec<f64> = reports
+        .iter()
+        .map(|r| r.paper.map_or(f64::NAN, |p| p.urban_mpg))
+        .collect();
+    let theirs = ranks(&paper_mpg);
     let rows: Vec<Vec<String>> = reports
         .iter()
-        .map(|r| {
+        .enumerate()
+        .map(|(i, r)| {
             let o = &r.optimum.evaluation;
             let paper = r.paper;
             vec![
@@ -671,11 +692,19 @@ fn optimize_table(reports: &[OptimizeReport], elapsed_s: f64) -> String {
                         p.rated_power_kw, p.rated_speed_rpm, p.rated_torque_nm, p.urban_mpg
                     )
                 }),
+                format!("{} ({})", ours[i], theirs[i]),
                 r.binding_constraints.join(", "),
                 r.simulations.to_string(),
             ]
         })
         .collect();
+    let verdict = if reports.len() < 2 {
+        String::new()
+    } else if ours == theirs {
+        "\n\nThe optima rank by urban mpg as the paper's do.".to_string()
+    } else {
+        "\n\nThe optima do not rank by urban mpg as the paper's do (rank 1 = best).".to_string()
+    };
     let headers = [
         "arch",
         "kW",
@@ -686,11 +715,12 @@ fn optimize_table(reports: &[OptimizeReport], elapsed_s: f64) -> String {
         "feasible",
         "baseline mpg",
         "paper (Table 2)",
+        "rank (paper)",
         "binding",
         "sims",
     ];
     format!(
-        "Traction-motor sizing, five hybrids (the paper's Table 2), {elapsed_s:.1} s\n\n{}",
+        "Traction-motor sizing, five hybrids (the paper's Table 2), {elapsed_s:.1} s\n\n{}{verdict}",
         table::columns(&headers, &rows).trim_end()
     )
 }
@@ -806,4 +836,13 @@ fn serve(args: ServeArgs) -> Result<(), CliError> {
                 error,
             })
     })
+}
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn ranks_put_the_largest_first_and_nan_last() {
+        assert_eq!(super::ranks(&[25.5, 26.4, 33.1]), [3, 2, 1]);
+        assert_eq!(super::ranks(&[1.0, f64::NAN, 1.0]), [1, 3, 1]);
+    }
 }
