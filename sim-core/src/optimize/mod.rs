@@ -846,6 +846,29 @@ mod tests {
     }
 
     #[test]
+    fn cancelling_during_the_nsga2_search_stops_the_run() {
+        let mut p = SizingProblem::around_baseline(b_isg()).unwrap();
+        p.grid = [2, 2];
+        p.pareto.population = 4;
+        p.pareto.generations = 3;
+        let mut eval = sequential(&p);
+        let mut last = 0;
+        let err = run(
+            &p,
+            &mut eval,
+            &mut |pr| {
+                last = pr.done;
+                pr.done < 7
+            },
+            None,
+        )
+        .unwrap_err();
+        assert!(err.to_string().contains("cancelled"));
+        // Stopped within the first NSGA-II batch (designs 6..=10), not at the end of the search.
+        assert!((7..=10).contains(&last), "{last}");
+    }
+
+    #[test]
     fn cancelling_stops_the_run() {
         let mut p = SizingProblem::around_baseline(b_isg()).unwrap();
         p.grid = [3, 3];
