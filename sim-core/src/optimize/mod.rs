@@ -17,6 +17,10 @@
 //! input split's low-speed power at MG1's 25 kW, and no one-mode design then reaches
 //! 96 km/h in 9.9 s.
 
+pub mod pareto;
+
+pub use pareto::{non_dominated, ParetoSearch};
+
 use crate::analysis::fuel_economy::{cycle_economy, URBAN_ADJUSTMENT};
 use crate::analysis::performance::{performance, PerformanceReport};
 use crate::architectures::ArchId;
@@ -24,10 +28,6 @@ use crate::cycles::Cycle;
 use crate::error::{Result, SimError};
 use crate::sim::Method;
 use crate::vehicle::VehicleDoc;
-pub mod pareto;
-
-pub use pareto::{non_dominated, ParetoSearch};
-
 use argmin::core::{CostFunction, Executor};
 use argmin::solver::neldermead::NelderMead;
 use serde::{Deserialize, Serialize};
