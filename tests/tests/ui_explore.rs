@@ -572,7 +572,20 @@ async fn scenario(c: &Client, server: &Server, timings: &mut Vec<String>) -> Ste
             "clicking the optimum loaded {loaded} N·m, the job's optimum is {optimum_torque} N·m"
         ));
     }
-    urban_mpg(c, "the loaded design's urban mpg", None).await?;
+    // Explore recomputes the loaded design in the browser: the same vehicle (MG1 included, as the
+    // job sized it) gives the job's urban mpg.
+    let shown = urban_mpg(c, "the loaded design's urban mpg", None).await?;
+    let job_mpg = view["result"]["optimum"]["urban_mpg"]
+        .as_f64()
+        .ok_or_else(|| format!("no optimum urban mpg in {}", answer.body))?;
+    let shown_mpg: f64 = shown
+        .parse()
+        .map_err(|_| format!("urban mpg shows `{shown}`"))?;
+    if (shown_mpg - job_mpg).abs() > 1e-9 * job_mpg {
+        return Err(format!(
+            "Explore computes {shown_mpg} mpg for the loaded optimum, the job {job_mpg} mpg"
+        ));
+    }
 
     // A big job can be cancelled from the page.
     click(c, "tab-size").await?;

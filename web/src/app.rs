@@ -48,6 +48,11 @@ impl Ctx {
                 if p.mass_kg.is_finite() && p.mass_kg > 0.0 {
                     c.set_param(Param::Mass, p.mass_kg);
                 }
+                // The EVTs' MG1 as the job sized it (with MG2, by default).
+                if let Some(g) = p.generator {
+                    c.set_param(Param::Mg1Torque, g.rated_torque_nm);
+                    c.set_param(Param::Mg1Speed, g.rated_speed_rpm);
+                }
             }
             c.tab = Tab::Explore;
         });

@@ -338,6 +338,10 @@ pub struct Evaluation {
     pub rated_power_kw: f64,
     /// Vehicle mass used, kg.
     pub mass_kg: f64,
+    /// The EVTs' MG1 rating used, N·m and rpm (rescaled with the traction machine when
+    /// [`SizingProblem::generator_follows_motor`]); absent for single-machine hybrids.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub generator: Option<DesignPoint>,
     /// Urban label mpg, mean over the initial-SOC cases.
     pub urban_mpg: f64,
     /// Urban label mpg, charge-sustaining corrected.
@@ -427,6 +431,12 @@ pub fn evaluate(problem: &SizingProblem, d: DesignPoint) -> Result<Evaluation> {
         rated_speed_rpm: d.rated_speed_rpm,
         rated_power_kw: rated_power_kw(&doc),
         mass_kg: doc.mass_kg,
+        generator: doc.hybrid.as_ref().and_then(|h| {
+            h.generator.as_ref().map(|g| DesignPoint {
+                rated_torque_nm: g.rated_torque_nm,
+                rated_speed_rpm: g.rated_speed_rpm,
+            })
+        }),
         urban_mpg: urban.mpg,
         urban_mpg_charge_sustaining: urban.mpg_charge_sustaining,
         objective_mpg,
@@ -823,6 +833,7 @@ mod tests {
         };
         let along = evaluate(&p, d).unwrap();
         assert!(along.feasible, "{:?}", along.violations);
+        assert_eq!(along.generator, Some(d), "the baseline MG1 equals MG2");
         p.generator_follows_motor = false;
         let fixed = evaluate(&p, d).unwrap();
         assert!(!fixed.feasible);

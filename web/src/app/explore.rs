@@ -294,9 +294,10 @@ fn Controls(
     };
     let dragging = RwSignal::new(false);
     let group = move |g: Group| {
+        let a = arch.get_untracked();
         Param::ALL
             .into_iter()
-            .filter(move |p| p.group() == g)
+            .filter(move |p| p.group() == g && p.applies(a))
             .map(|p| view! { <ParamInput ctx=ctx p=p problems=problems mark_input=mark_input /> })
             .collect_view()
     };

@@ -2,7 +2,7 @@
 //! document, its label, unit, input attributes and the document field its errors name.
 
 use super::units::Units;
-use sim_core::VehicleDoc;
+use sim_core::{ArchId, VehicleDoc};
 
 /// An editable parameter.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
@@ -11,6 +11,10 @@ pub enum Param {
     MotorTorque,
     /// Traction machine rated (maximum) speed, rpm.
     MotorSpeed,
+    /// EVTs' MG1 rated torque, N·m.
+    Mg1Torque,
+    /// EVTs' MG1 rated (maximum) speed, rpm.
+    Mg1Speed,
     /// Battery capacity, A·h.
     BatteryCapacity,
     /// Battery charging power limit, kW.
@@ -54,7 +58,7 @@ impl Group {
     /// Heading of the group.
     pub fn title(self) -> &'static str {
         match self {
-            Group::Machine => "Traction machine",
+            Group::Machine => "Electric machines",
             Group::Battery => "Battery",
             Group::Vehicle => "Vehicle",
             Group::Strategy => "Energy management",
@@ -64,9 +68,11 @@ impl Group {
 
 impl Param {
     /// Every parameter, in the order of the form.
-    pub const ALL: [Param; 14] = [
+    pub const ALL: [Param; 16] = [
         Param::MotorTorque,
         Param::MotorSpeed,
+        Param::Mg1Torque,
+        Param::Mg1Speed,
         Param::BatteryCapacity,
         Param::MaxCharge,
         Param::MaxDischarge,
@@ -86,6 +92,8 @@ impl Param {
         match self {
             Param::MotorTorque => "motor-torque",
             Param::MotorSpeed => "motor-speed",
+            Param::Mg1Torque => "mg1-torque",
+            Param::Mg1Speed => "mg1-speed",
             Param::BatteryCapacity => "battery-ah",
             Param::MaxCharge => "charge-kw",
             Param::MaxDischarge => "discharge-kw",
@@ -111,6 +119,8 @@ impl Param {
         match self {
             Param::MotorTorque => "Rated torque",
             Param::MotorSpeed => "Rated speed",
+            Param::Mg1Torque => "MG1 rated torque",
+            Param::Mg1Speed => "MG1 rated speed",
             Param::BatteryCapacity => "Capacity",
             Param::MaxCharge => "Max charge power",
             Param::MaxDischarge => "Max discharge power",
@@ -131,6 +141,8 @@ impl Param {
         match self {
             Param::MotorTorque => "Torque the machine gives up to its base speed.",
             Param::MotorSpeed => "The machine's top speed (the paper's rated speed).",
+            Param::Mg1Torque => "MG1, on the sun gear: its torque holds the engine's.",
+            Param::Mg1Speed => "MG1's top speed; with its torque, the power it can pass on.",
             Param::BatteryCapacity => "Charge the pack holds; with its voltage, its energy.",
             Param::MaxCharge => "Caps regenerative braking and engine charging.",
             Param::MaxDischarge => "Caps electric assist and electric driving.",
@@ -149,23 +161,31 @@ impl Param {
     /// The group it is shown in.
     pub fn group(self) -> Group {
         match self {
-            Param::MotorTorque | Param::MotorSpeed => Group::Machine,
+            Param::MotorTorque | Param::MotorSpeed | Param::Mg1Torque | Param::Mg1Speed => {
+                Group::Machine
+            }
             Param::BatteryCapacity | Param::MaxCharge | Param::MaxDischarge => Group::Battery,
             Param::Mass | Param::SocInitial => Group::Vehicle,
             _ => Group::Strategy,
         }
     }
 
-    /// Only hybrids have it.
-    pub fn hybrid_only(self) -> bool {
-        self != Param::Mass
+    /// The architecture has it (MG1 only the EVTs).
+    pub fn applies(self, arch: ArchId) -> bool {
+        match self {
+            Param::Mass => true,
+            Param::Mg1Torque | Param::Mg1Speed => {
+                matches!(arch, ArchId::OneModeEvt | ArchId::TwoModeEvt)
+            }
+            _ => arch != ArchId::Conventional,
+        }
     }
 
     /// The unit shown beside the input.
     pub fn unit(self, units: Units) -> &'static str {
         match self {
-            Param::MotorTorque => "N·m",
-            Param::MotorSpeed => "rpm",
+            Param::MotorTorque | Param::Mg1Torque => "N·m",
+            Param::MotorSpeed | Param::Mg1Speed => "rpm",
             Param::BatteryCapacity => "A·h",
             Param::MaxCharge | Param::MaxDischarge => "kW",
             Param::Mass => units.mass_unit(),
@@ -176,7 +196,11 @@ impl Param {
     /// Decimals worth showing in the input.
     pub fn decimals(self) -> usize {
         match self {
-            Param::MotorTorque | Param::MotorSpeed | Param::Mass => 1,
+            Param::MotorTorque
+            | Param::MotorSpeed
+            | Param::Mg1Torque
+            | Param::Mg1Speed
+            | Param::Mass => 1,
             Param::MaxCharge | Param::MaxDischarge | Param::BatteryCapacity => 2,
             _ => 3,
         }
@@ -185,8 +209,8 @@ impl Param {
     /// `step` attribute of the number input (also the arrow-key increment).
     pub fn step(self, units: Units) -> f64 {
         match self {
-            Param::MotorTorque => 1.0,
-            Param::MotorSpeed => 100.0,
+            Param::MotorTorque | Param::Mg1Torque => 1.0,
+            Param::MotorSpeed | Param::Mg1Speed => 100.0,
             Param::BatteryCapacity => 0.1,
             Param::MaxCharge | Param::MaxDischarge => 0.5,
             Param::Mass => match units {
@@ -203,6 +227,8 @@ impl Param {
         match self {
             Param::MotorTorque => "hybrid.traction_machine.rated_torque_nm",
             Param::MotorSpeed => "hybrid.traction_machine.rated_speed_rpm",
+            Param::Mg1Torque => "hybrid.generator.rated_torque_nm",
+            Param::Mg1Speed => "hybrid.generator.rated_speed_rpm",
             Param::BatteryCapacity => "hybrid.battery.capacity_ah",
             Param::MaxCharge => "hybrid.battery.max_charge_power_w",
             Param::MaxDischarge => "hybrid.battery.max_discharge_power_w",
@@ -228,6 +254,8 @@ impl Param {
         Some(match self {
             Param::MotorTorque => h.traction_machine.rated_torque_nm,
             Param::MotorSpeed => h.traction_machine.rated_speed_rpm,
+            Param::Mg1Torque => h.generator.as_ref()?.rated_torque_nm,
+            Param::Mg1Speed => h.generator.as_ref()?.rated_speed_rpm,
             Param::BatteryCapacity => h.battery.capacity_ah,
             Param::MaxCharge => h.battery.max_charge_power_w / 1000.0,
             Param::MaxDischarge => h.battery.max_discharge_power_w / 1000.0,
@@ -256,6 +284,16 @@ impl Param {
         match self {
             Param::MotorTorque => h.traction_machine.rated_torque_nm = v,
             Param::MotorSpeed => h.traction_machine.rated_speed_rpm = v,
+            Param::Mg1Torque => {
+                if let Some(g) = h.generator.as_mut() {
+                    g.rated_torque_nm = v;
+                }
+            }
+            Param::Mg1Speed => {
+                if let Some(g) = h.generator.as_mut() {
+                    g.rated_speed_rpm = v;
+                }
+            }
             Param::BatteryCapacity => h.battery.capacity_ah = v,
             Param::MaxCharge => h.battery.max_charge_power_w = v * 1000.0,
             Param::MaxDischarge => h.battery.max_discharge_power_w = v * 1000.0,
@@ -294,7 +332,6 @@ impl Param {
 mod tests {
     use super::*;
     use sim_core::presets::preset;
-    use sim_core::ArchId;
 
     #[test]
     fn every_parameter_round_trips_through_a_hybrid_document() {
@@ -309,17 +346,35 @@ mod tests {
     }
 
     #[test]
-    fn the_conventional_vehicle_only_has_a_mass() {
-        let doc = preset(ArchId::Conventional).expect("preset");
-        for p in Param::ALL {
-            assert_eq!(p.get(&doc).is_some(), !p.hybrid_only(), "{p:?}");
+    fn each_architecture_has_exactly_the_parameters_that_apply() {
+        for arch in ArchId::ALL {
+            let doc = preset(arch).expect("preset");
+            for p in Param::ALL {
+                assert_eq!(p.get(&doc).is_some(), p.applies(arch), "{arch:?} {p:?}");
+            }
         }
     }
 
     #[test]
     fn invalid_values_are_reported_on_the_parameters_field() {
+        for p in Param::ALL
+            .into_iter()
+            .filter(|p| p.applies(ArchId::TwoModeEvt))
+        {
+            let mut d = preset(ArchId::TwoModeEvt).expect("preset");
+            p.set(&mut d, -1e6);
+            assert!(
+                d.validation_errors()
+                    .iter()
+                    .any(|e| e.field() == Some(p.field())),
+                "{p:?}"
+            );
+        }
         let mut doc = preset(ArchId::StrongCIsg).expect("preset");
-        for p in Param::ALL {
+        for p in Param::ALL
+            .into_iter()
+            .filter(|p| p.applies(ArchId::StrongCIsg))
+        {
             let mut d = doc.clone();
             p.set(&mut d, -1e6);
             let errors = d.validation_errors();

@@ -471,6 +471,15 @@ impl Perf {
     }
 }
 
+/// A machine rating.
+#[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
+pub struct Rating {
+    /// N·m.
+    pub rated_torque_nm: f64,
+    /// rpm.
+    pub rated_speed_rpm: f64,
+}
+
 /// One evaluated design.
 #[derive(Debug, Clone, PartialEq, Default, Deserialize)]
 pub struct Eval {
@@ -486,6 +495,9 @@ pub struct Eval {
     /// Vehicle mass used, kg.
     #[serde(default = "nan", deserialize_with = "nullable")]
     pub mass_kg: f64,
+    /// The EVTs' MG1 rating used (N·m, rpm).
+    #[serde(default)]
+    pub generator: Option<Rating>,
     /// Urban label mpg.
     #[serde(default = "nan", deserialize_with = "nullable")]
     pub urban_mpg: f64,
@@ -630,6 +642,8 @@ pub struct Pick {
     pub rated_speed_rpm: f64,
     /// Vehicle mass the job used for it, kg.
     pub mass_kg: f64,
+    /// The EVTs' MG1 rating the job used for it.
+    pub generator: Option<Rating>,
 }
 
 impl From<&Eval> for Pick {
@@ -638,6 +652,7 @@ impl From<&Eval> for Pick {
             rated_torque_nm: e.rated_torque_nm,
             rated_speed_rpm: e.rated_speed_rpm,
             mass_kg: e.mass_kg,
+            generator: e.generator,
         }
     }
 }
@@ -1302,6 +1317,34 @@ mod tests {
             lines[0].outcome
         );
         assert!(job_lines("{}").is_err());
+    }
+
+    #[test]
+    fn an_evt_design_carries_the_mg1_rating_into_explore() {
+        let doc = preset(ArchId::OneModeEvt).expect("preset");
+        let p = SizingProblem::around_baseline(doc).expect("problem");
+        let d = sim_core::optimize::DesignPoint {
+            rated_torque_nm: 120.0,
+            rated_speed_rpm: 16800.0,
+        };
+        let e = sim_core::optimize::evaluate(&p, d).expect("evaluated");
+        let eval: Eval = serde_json::from_value(json!(e)).expect("parses");
+        let pick = Pick::from(&eval);
+        // MG1 rescaled with MG2 (both 90 N·m / 14000 rpm at baseline).
+        assert_eq!(
+            pick.generator,
+            Some(Rating {
+                rated_torque_nm: 120.0,
+                rated_speed_rpm: 16800.0
+            })
+        );
+        let b_isg = sim_core::optimize::evaluate(
+            &SizingProblem::around_baseline(preset(ArchId::BIsg).expect("preset")).expect("p"),
+            d,
+        )
+        .expect("evaluated");
+        let eval: Eval = serde_json::from_value(json!(b_isg)).expect("parses");
+        assert_eq!(Pick::from(&eval).generator, None);
     }
 
     /// A real (small) sizing result, serialized as the server stores it.

@@ -113,7 +113,7 @@ impl Config {
                 "job" if !v.is_empty() => c.job = Some(v.clone()),
                 key => {
                     if let (Some(p), Ok(x)) = (Param::from_key(key), v.parse::<f64>()) {
-                        if x.is_finite() && (c.arch != ArchId::Conventional || !p.hybrid_only()) {
+                        if x.is_finite() && p.applies(c.arch) {
                             c.overrides.insert(p, x);
                         }
                     }
