@@ -50,7 +50,7 @@ fn zero_to_96_within_10_percent_except_the_one_mode_evt() {
     for arch in HYBRIDS {
         let t = performance(&preset(arch).unwrap()).unwrap().t_0_96_kph_s;
         if arch == ArchId::OneModeEvt {
-            // Known gap: 16 s against the paper's 12.4 s.
+            // Known gap: 15.3 s against the paper's 12.4 s.
             assert!(
                 t > 12.4 * 1.10,
                 "one-mode EVT 0-96 {t:.2} s now within 10 %: update the test and the note"

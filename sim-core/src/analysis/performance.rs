@@ -47,7 +47,7 @@ pub fn performance(doc: &VehicleDoc) -> Result<PerformanceReport> {
     doc.validate()?;
     if doc.architecture != ArchId::Conventional {
         return Ok(hybrid_performance(
-            &Hybrid::from_doc(doc, false)?,
+            &Hybrid::from_doc(doc, false)?.for_full_load(),
             doc.architecture,
         ));
     }
@@ -382,6 +382,34 @@ mod tests {
         assert!(fast.t_0_96_kph_s <= base.t_0_96_kph_s);
         assert!(fast.top_speed_kph >= base.top_speed_kph);
         assert!(fast.gradeability_pct_at_88_kph >= base.gradeability_pct_at_88_kph);
+    }
+
+    #[test]
+    fn the_full_load_search_finds_at_least_the_strategys_force() {
+        for doc in [
+            crate::presets::one_mode_evt(),
+            crate::presets::two_mode_evt(),
+        ] {
+            let strategy = Hybrid::from_doc(&doc, false).unwrap();
+            let full = Hybrid::from_doc(&doc, false).unwrap().for_full_load();
+            let mut more = 0;
+            for kph in [10.0, 30.0, 50.0, 70.0, 90.0, 110.0] {
+                let v = kph_to_mps(kph);
+                let force = |h: &Hybrid| {
+                    let mut st = PowertrainState {
+                        soc: h.performance_soc,
+                        ..h.initial_state()
+                    };
+                    hybrid_force(h, &mut st, v, 0.0, 1.0, STEADY_DT_S)
+                };
+                let (a, b) = (force(&strategy), force(&full));
+                assert!(b >= a * (1.0 - 1e-9), "{kph} km/h: {b} N < {a} N");
+                if b > a * 1.001 {
+                    more += 1;
+                }
+            }
+            assert!(more > 0, "the finer search never found more force");
+        }
     }
 
     #[test]

@@ -25,6 +25,7 @@ use super::conventional::{Conventional, PowertrainState, StepDemand, StepEnergy,
 use super::ArchId;
 use crate::components::battery::Battery;
 use crate::components::electric_machine::{ElectricMachine, MachineType};
+use crate::components::engine::Engine;
 use crate::components::final_drive::FinalDrive;
 use crate::components::gear_train::{CompiledMode, Constraint, GearTrain};
 use crate::error::{Result, SimError};
@@ -45,6 +46,11 @@ const REGEN_SHARES: [f64; 4] = [1.0, 0.7, 0.4, 0.0];
 /// Engine speeds tried by the EVTs, rpm ("the lowest possible speed", with higher ones for
 /// more power).
 const EVT_ENGINE_SPEEDS_RPM: [f64; 6] = [1000.0, 1400.0, 2000.0, 2800.0, 3900.0, 5200.0];
+/// Engine speeds the EVTs add in the full-pedal tests ([`Hybrid::for_full_load`]): this many,
+/// evenly spaced in log speed from 1000 rpm to the engine's peak-power speed. Measured one-mode /
+/// two-mode 0-96 km/h: 16.57 / 10.08 s with the strategy's 6 speeds alone, 15.65 / 9.84 s with
+/// 12, 15.33 / 9.72 s with 24, 15.15 / 9.66 s with 64.
+const FULL_LOAD_EVT_SPEEDS: usize = 24;
 /// Machine torque splits tried for the mild hybrids, as fractions of the envelope.
 const SPLITS: [f64; 9] = [-1.0, -0.6, -0.3, -0.1, 0.0, 0.1, 0.3, 0.6, 1.0];
 
@@ -133,6 +139,25 @@ pub struct Hybrid {
     engine_points: Vec<(f64, f64)>,
     /// EVT engine speed candidates (rad/s) with each speed's best-efficiency torque (N·m).
     evt_engine_speeds: Vec<(f64, f64)>,
+}
+
+/// EVT engine candidates at `speeds_rpm` (capped at the peak-power speed): each speed with its
+/// best-efficiency torque, searched over 40 steps up to 95 % of full load.
+fn evt_engine_points(e: &Engine, speeds_rpm: impl Iterator<Item = f64>) -> Vec<(f64, f64)> {
+    speeds_rpm
+        .map(|rpm| {
+            let w = crate::units::rpm_to_rad_per_s(rpm).min(e.peak_power_speed);
+            let mut best = (0.0, 0.5 * e.max_torque(w));
+            for k in 1..=40 {
+                let t = 0.95 * e.max_torque(w) * k as f64 / 40.0;
+                let eff = e.efficiency(w, t);
+                if eff > best.0 {
+                    best = (eff, t);
+                }
+            }
+            (w, best.1)
+        })
+        .collect()
 }
 
 /// One evaluated control candidate.
@@ -308,21 +333,7 @@ impl Hybrid {
             let w = idle + frac * (e.peak_power_speed - idle);
             engine_points.push((w, e.max_torque(w)));
         }
-        let evt_engine_speeds = EVT_ENGINE_SPEEDS_RPM
-            .iter()
-            .map(|&rpm| {
-                let w = crate::units::rpm_to_rad_per_s(rpm).min(e.peak_power_speed);
-                let mut best = (0.0, 0.5 * e.max_torque(w));
-                for k in 1..=40 {
-                    let t = 0.95 * e.max_torque(w) * k as f64 / 40.0;
-                    let eff = e.efficiency(w, t);
-                    if eff > best.0 {
-                        best = (eff, t);
-                    }
-                }
-                (w, best.1)
-            })
-            .collect();
+        let evt_engine_speeds = evt_engine_points(e, EVT_ENGINE_SPEEDS_RPM.iter().copied());
         Ok(Hybrid {
             arch: doc.architecture,
             layout,
@@ -366,6 +377,22 @@ impl Hybrid {
     /// The SOC floor of the strategy.
     pub fn strategy_soc_min(&self) -> f64 {
         self.strategy.soc_min
+    }
+
+    /// The same vehicle for the full-pedal tests: the EVTs try [`FULL_LOAD_EVT_SPEEDS`] more
+    /// engine speeds besides the strategy's six, so that the largest deliverable force is not
+    /// missed between them (an input split's best full-load engine speed moves with vehicle
+    /// speed and with MG1's speed and power limits). A superset of candidates can only find
+    /// more force. The other layouts already try full load at their candidate speeds.
+    pub fn for_full_load(mut self) -> Hybrid {
+        if matches!(self.layout, Layout::Evt(_)) {
+            let e = &self.base.engine;
+            let top = crate::units::rad_per_s_to_rpm(e.peak_power_speed);
+            let n = FULL_LOAD_EVT_SPEEDS;
+            let speeds = (0..n).map(|i| 1000.0 * (top / 1000.0).powf(i as f64 / (n - 1) as f64));
+            self.evt_engine_speeds.extend(evt_engine_points(e, speeds));
+        }
+        self
     }
 
     /// Initial state: engine off, SOC as documented.
