@@ -12,6 +12,7 @@ use serde::de::DeserializeOwned;
 use serde::Serialize;
 use serde_json::Value;
 use sim_core::analysis::{fuel_economy, performance};
+use sim_core::components::electric_machine::LossScaling;
 use sim_core::cycles::parse_csv;
 use sim_core::optimize::{Objective, ParetoSearch, Progress, SearchMethod};
 use sim_core::presets::preset;
@@ -129,6 +130,11 @@ pub struct OptimizeArgs {
     /// Added vehicle mass per kW of rated power above the baseline machine's (default 0).
     #[arg(long, value_name = "KG_PER_KW")]
     pub mass_kg_per_kw: Option<f64>,
+    /// How machine losses follow the rating: advisor (default: torque and speed axes scaled) or
+    /// torque-only (a sensitivity study: rated speed only widens the envelope). Applies to every
+    /// machine of the vehicle.
+    #[arg(long, value_name = "advisor|torque-only", value_parser = parse_serde::<LossScaling>)]
+    pub loss_scaling: Option<LossScaling>,
     /// EVTs: hold MG1 at its baseline rating instead of rescaling it with the traction machine
     /// (the default follows the paper's one machine design used twice).
     #[arg(long)]
@@ -152,6 +158,19 @@ pub struct OptimizeArgs {
     /// refinement path in the JSON.
     #[arg(long)]
     pub full: bool,
+}
+
+/// The vehicle override that sets every machine's loss scaling (MG1 too, on the EVTs).
+fn loss_scaling_override(arch: ArchId, scaling: LossScaling) -> Value {
+    let mut hybrid = serde_json::json!({"traction_machine": {"loss_scaling": scaling}});
+    let has_generator = preset(arch)
+        .ok()
+        .and_then(|d| d.hybrid)
+        .is_some_and(|h| h.generator.is_some());
+    if has_generator {
+        hybrid["generator"] = serde_json::json!({"loss_scaling": scaling});
+    }
+    serde_json::json!({ "hybrid": hybrid })
 }
 
 /// The NSGA-II settings the flags ask for (`None`: every default).
@@ -545,6 +564,7 @@ fn run_optimize(args: &OptimizeArgs) -> Result<(), CliError> {
             mass_kg_per_kw: args.mass_kg_per_kw,
             generator_follows_motor: args.fixed_generator.then_some(false),
             pareto: pareto_settings(args),
+            vehicle: args.loss_scaling.map(|s| loss_scaling_override(*arch, s)),
             ..OptimizeRequest::for_arch(*arch)
         })
         .collect();

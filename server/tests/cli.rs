@@ -335,6 +335,39 @@ fn optimize_nsga2_flags_set_the_search_and_a_seed_repeats_it() {
 }
 
 #[test]
+fn optimize_loss_scaling_changes_the_evt_result_and_bad_values_fail() {
+    let run = |scaling: &str| {
+        let r = stdout_json(&hevlab(&[
+            "optimize",
+            "--arch",
+            "one-mode-evt",
+            "--grid",
+            "2x2",
+            "--method",
+            "grid",
+            "--pareto-generations",
+            "0",
+            "--loss-scaling",
+            scaling,
+            "--json",
+        ]));
+        r["baseline"]["urban_mpg"].as_f64().unwrap_or(f64::NAN)
+    };
+    let (advisor, torque_only) = (run("advisor"), run("torque-only"));
+    // The EVT machines are rated above the base map's 8500 rpm: under ADVISOR's rule they work
+    // at lower normalized speeds, where the map is less efficient.
+    assert!(torque_only > advisor + 1.0, "{advisor} vs {torque_only}");
+    let stderr = stderr_of_failure(&hevlab(&[
+        "optimize",
+        "--arch",
+        "b-isg",
+        "--loss-scaling",
+        "linear",
+    ]));
+    assert!(stderr.contains("linear"), "{stderr}");
+}
+
+#[test]
 fn optimize_all_is_an_array_of_the_five_hybrids() {
     let out = hevlab(&[
         "optimize",

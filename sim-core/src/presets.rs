@@ -151,6 +151,7 @@ fn machine(
         rated_speed_rpm: speed_rpm,
         base_speed_ratio: k,
         rotor_inertia_kg_m2,
+        loss_scaling: Default::default(),
     }
 }
 

@@ -93,6 +93,29 @@ fn urban_order_matches_the_paper_for_the_strong_hybrids() {
 }
 
 #[test]
+fn energy_audit_closes_with_torque_only_loss_scaling() {
+    use sim_core::components::electric_machine::LossScaling;
+    for arch in [ArchId::StrongCIsg, ArchId::OneModeEvt, ArchId::TwoModeEvt] {
+        let mut doc = preset(arch).unwrap();
+        let h = doc.hybrid.as_mut().unwrap();
+        h.traction_machine.loss_scaling = LossScaling::TorqueOnly;
+        if let Some(g) = h.generator.as_mut() {
+            g.loss_scaling = LossScaling::TorqueOnly;
+        }
+        let r = simulate(
+            &doc,
+            &Cycle::builtin("ftp75").unwrap(),
+            &SimOptions::default(),
+        )
+        .unwrap()
+        .summary;
+        let a = r.energy_audit;
+        assert!(a.residual_pct.abs() < 0.5, "{arch}: {a:?}");
+        assert!(a.machine_loss_kj > 0.0, "{arch}: {a:?}");
+    }
+}
+
+#[test]
 fn energy_audit_closes_for_every_architecture_cycle_and_soc() {
     for arch in ArchId::ALL {
         let doc = preset(arch).unwrap();

@@ -42,6 +42,17 @@
 //!
 //! Negative speed mirrors the map through the origin: L(−ω, −T) = L(ω, T), so forward
 //! motoring and reverse motoring (T < 0, ω < 0) see the same losses.
+//!
+//! ## Torque-only scaling (an alternative, for sensitivity studies)
+//! [`LossScaling::TorqueOnly`] takes machine size to follow rated torque alone: the loss at an
+//! absolute speed ω and torque T is the base map's at ω and T·T_base/T_rated, times
+//! T_rated/T_base, and a higher rated speed only widens the field-weakening range. Above the base
+//! map's top speed each torque fraction keeps the efficiency of the map's last speed row (loss
+//! ∝ ω). Under ADVISOR's rule a machine rated for a higher speed works at a lower normalized
+//! speed, where the maps are less efficient, and its losses scale up with the speed factor.
+//! Measured: the one-mode EVT at 177 N·m loses 3.9 urban mpg going from 8400 to 15404 rpm under
+//! ADVISOR's rule. Neither rule has data for the paper's machines, so the default stays the
+//! published one (ADVISOR's).
 
 use crate::error::SimError;
 use crate::interp::Grid2;
@@ -63,6 +74,17 @@ pub enum MachineType {
     PermanentMagnet,
 }
 
+/// How the base loss map is scaled to a machine's rating (see the module docs).
+#[derive(Serialize, Deserialize, Clone, Copy, Debug, PartialEq, Eq, Default)]
+#[serde(rename_all = "kebab-case")]
+pub enum LossScaling {
+    /// ADVISOR's `mc_trq_scale` and `mc_spd_scale`: both axes stretched to the rating.
+    #[default]
+    Advisor,
+    /// Torque axis only; the speed axis stays the base map's (constant efficiency beyond it).
+    TorqueOnly,
+}
+
 /// Electric machine parameters as the vehicle document gives them.
 #[derive(Serialize, Deserialize, Clone, Debug, PartialEq)]
 #[serde(deny_unknown_fields)]
@@ -77,6 +99,9 @@ pub struct ElectricMachineDoc {
     pub base_speed_ratio: f64,
     /// Rotor inertia, kg·m².
     pub rotor_inertia_kg_m2: f64,
+    /// How the loss map follows the rating (default `advisor`).
+    #[serde(default)]
+    pub loss_scaling: LossScaling,
 }
 
 use crate::error::check_prefixed as check;
@@ -145,6 +170,8 @@ struct BaseMotorMap {
 /// 0..1, torque q = T / T_base over −1..1, loss as a fraction of T_base·ω_base.
 #[derive(Debug)]
 struct NormalizedLossMap {
+    /// The base map's top speed, rad/s.
+    w_base: f64,
     speed_count: usize,
     torque_count: usize,
     /// Row-major: `loss[i * torque_count + j]` at s = i / (speed_count − 1),
@@ -249,6 +276,7 @@ impl NormalizedLossMap {
             }
         }
         NormalizedLossMap {
+            w_base,
             speed_count,
             torque_count,
             loss: out,
@@ -274,6 +302,34 @@ fn base_loss_map(machine_type: &MachineType) -> &'static NormalizedLossMap {
     }
 }
 
+/// Losses (W) of a machine of rated torque `t` (N·m) and top speed `max_speed` (rad/s) under
+/// [`LossScaling::TorqueOnly`], on the base map's speed spacing.
+fn torque_only_losses(base: &NormalizedLossMap, t: f64, max_speed: f64) -> Grid2 {
+    let (ns0, nt) = (base.speed_count, base.torque_count);
+    let norm = Grid2::new(
+        0.0,
+        1.0 / (ns0 - 1) as f64,
+        ns0,
+        -1.0,
+        2.0 / (nt - 1) as f64,
+        nt,
+        base.loss.clone(),
+    );
+    // The base map's own speed spacing, continued up to (at least) the top speed, so that every
+    // machine samples the base map at its nodes.
+    let dw = base.w_base / (ns0 - 1) as f64;
+    let ns = ((max_speed / dw) - 1e-9).ceil().max((ns0 - 1) as f64) as usize + 1;
+    let mut z = Vec::with_capacity(ns * nt);
+    for i in 0..ns {
+        let s = i as f64 * dw / base.w_base;
+        for j in 0..nt {
+            let q = -1.0 + 2.0 * j as f64 / (nt - 1) as f64;
+            z.push(norm.eval(s.min(1.0), q) * t * base.w_base * s.max(1.0));
+        }
+    }
+    Grid2::new(0.0, dw, ns, -t, 2.0 * t / (nt - 1) as f64, nt, z)
+}
+
 /// A sized electric machine with its inverter, SI units. Torque and speed are at the machine's
 /// shaft; positive torque at positive speed is motoring.
 #[derive(Debug, Clone, PartialEq)]
@@ -297,15 +353,18 @@ impl ElectricMachine {
         let base_speed = max_speed / doc.base_speed_ratio;
         let t = doc.rated_torque_nm;
         let p_scale = t * max_speed;
-        let loss_map = Grid2::new(
-            0.0,
-            max_speed / (base.speed_count - 1) as f64,
-            base.speed_count,
-            -t,
-            2.0 * t / (base.torque_count - 1) as f64,
-            base.torque_count,
-            base.loss.iter().map(|l| l * p_scale).collect(),
-        );
+        let loss_map = match doc.loss_scaling {
+            LossScaling::Advisor => Grid2::new(
+                0.0,
+                max_speed / (base.speed_count - 1) as f64,
+                base.speed_count,
+                -t,
+                2.0 * t / (base.torque_count - 1) as f64,
+                base.torque_count,
+                base.loss.iter().map(|l| l * p_scale).collect(),
+            ),
+            LossScaling::TorqueOnly => torque_only_losses(base, t, max_speed),
+        };
         ElectricMachine {
             machine_type: doc.machine_type.clone(),
             rated_torque_nm: t,
@@ -403,6 +462,7 @@ mod tests {
             rated_speed_rpm: n,
             base_speed_ratio: k,
             rotor_inertia_kg_m2: 0.03,
+            loss_scaling: LossScaling::Advisor,
         }
     }
 
@@ -543,6 +603,47 @@ mod tests {
                 "{s} {q}: {l} {l3}"
             );
         }
+    }
+
+    #[test]
+    fn torque_only_scaling_ignores_the_rated_speed_within_the_base_map() {
+        let with = |n: f64, scaling: LossScaling| {
+            ElectricMachine::from_doc(&ElectricMachineDoc {
+                loss_scaling: scaling,
+                ..doc(MachineType::PermanentMagnet, 90.0, n, 5.26)
+            })
+        };
+        let (a, b) = (
+            with(14000.0, LossScaling::TorqueOnly),
+            with(8400.0, LossScaling::TorqueOnly),
+        );
+        let (c, d) = (
+            with(14000.0, LossScaling::Advisor),
+            with(8400.0, LossScaling::Advisor),
+        );
+        let mut advisor_differs = false;
+        for rpm_ in [1000.0, 2500.0, 4000.0, 6000.0, 8000.0] {
+            for t in [-60.0, -20.0, 10.0, 45.0, 80.0] {
+                let w = rpm(rpm_);
+                let (la, lb) = (a.loss_w(w, t), b.loss_w(w, t));
+                assert!(
+                    (la - lb).abs() <= 1e-9 * la.max(1.0),
+                    "{rpm_} {t}: {la} {lb}"
+                );
+                advisor_differs |= (c.loss_w(w, t) - d.loss_w(w, t)).abs() > 0.05 * la;
+            }
+        }
+        assert!(advisor_differs, "ADVISOR's rule depends on the rated speed");
+        // Beyond the base map (8500 rpm): constant efficiency, so loss grows with speed.
+        let (l1, l2) = (a.loss_w(rpm(8500.0), 40.0), a.loss_w(rpm(12750.0), 40.0));
+        assert!((l2 / l1 - 1.5).abs() < 0.02, "{l1} {l2}");
+        // And it scales with rated torque at the same torque fraction.
+        let big = ElectricMachine::from_doc(&ElectricMachineDoc {
+            loss_scaling: LossScaling::TorqueOnly,
+            ..doc(MachineType::PermanentMagnet, 180.0, 14000.0, 5.26)
+        });
+        let (ls, lb) = (a.loss_w(rpm(3000.0), 30.0), big.loss_w(rpm(3000.0), 60.0));
+        assert!((lb / ls - 2.0).abs() < 1e-6, "{ls} {lb}");
     }
 
     #[test]
