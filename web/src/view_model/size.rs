@@ -1208,6 +1208,19 @@ pub fn summary(report: &Report) -> Vec<(String, String)> {
             format!("{} s", fixed(o.performance.t_0_96_kph_s, 2)),
         ),
     ];
+    if let Some(g) = &o.generator {
+        v.insert(
+            1,
+            (
+                "MG1 with it".into(),
+                format!(
+                    "{} N·m, {} rpm",
+                    fixed(g.rated_torque_nm, 0),
+                    fixed(g.rated_speed_rpm, 0)
+                ),
+            ),
+        );
+    }
     if let Some(b) = &report.baseline {
         v.push((
             "Baseline machine".into(),
@@ -1345,6 +1358,13 @@ mod tests {
         .expect("evaluated");
         let eval: Eval = serde_json::from_value(json!(b_isg)).expect("parses");
         assert_eq!(Pick::from(&eval).generator, None);
+        let report = Report {
+            optimum: serde_json::from_value(json!(e)).expect("parses"),
+            ..Report::default()
+        };
+        let lines = summary(&report);
+        assert_eq!(lines[1].0, "MG1 with it", "{lines:?}");
+        assert!(lines[1].1.contains("120 N·m"), "{lines:?}");
     }
 
     /// A real (small) sizing result, serialized as the server stores it.
