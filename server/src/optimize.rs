@@ -8,6 +8,7 @@ use rayon::prelude::*;
 use serde::{Deserialize, Deserializer, Serialize};
 use serde_json::Value;
 use sim_core::analysis::fuel_economy;
+use sim_core::components::electric_machine::LossScaling;
 use sim_core::optimize::{
     cancelled, evaluate, run, Bound, DesignPoint, Evaluation, Objective, ParetoSearch, Progress,
     SearchMethod, SizingProblem, SizingResult,
@@ -457,6 +458,8 @@ pub struct ProblemReport {
     pub refine_iterations: u64,
     /// MG1 rescaled with the traction machine (EVTs).
     pub generator_follows_motor: bool,
+    /// How the traction machine's losses follow its rating.
+    pub loss_scaling: LossScaling,
     /// NSGA-II settings.
     pub pareto: ParetoSearch,
     /// Constraints in force.
@@ -535,6 +538,11 @@ impl OptimizeReport {
                 method: problem.method,
                 refine_iterations: problem.refine_iterations,
                 generator_follows_motor: problem.generator_follows_motor,
+                loss_scaling: problem
+                    .vehicle
+                    .hybrid
+                    .as_ref()
+                    .map_or(LossScaling::default(), |h| h.traction_machine.loss_scaling),
                 pareto: problem.pareto,
                 constraints: problem.constraints,
             },

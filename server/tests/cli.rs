@@ -351,6 +351,7 @@ fn optimize_loss_scaling_changes_the_evt_result_and_bad_values_fail() {
             scaling,
             "--json",
         ]));
+        assert_eq!(r["problem"]["loss_scaling"], scaling);
         r["baseline"]["urban_mpg"].as_f64().unwrap_or(f64::NAN)
     };
     let (advisor, torque_only) = (run("advisor"), run("torque-only"));
