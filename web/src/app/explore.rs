@@ -513,7 +513,7 @@ fn ParamInput(
     let for_id = id.clone();
     view! {
         <div class="param" class:invalid=move || error().is_some()>
-            <label for=for_id>{p.label()}</label>
+            <label for=for_id>{p.label_for(ctx.config.with_untracked(|c| c.arch))}</label>
             <div class="input-unit">
                 <input
                     id=id

@@ -136,6 +136,16 @@ impl Param {
         }
     }
 
+    /// Label of the input on `arch`'s page: the EVTs' traction machine is MG2.
+    pub fn label_for(self, arch: ArchId) -> &'static str {
+        let evt = matches!(arch, ArchId::OneModeEvt | ArchId::TwoModeEvt);
+        match self {
+            Param::MotorTorque if evt => "MG2 rated torque",
+            Param::MotorSpeed if evt => "MG2 rated speed",
+            _ => self.label(),
+        }
+    }
+
     /// A one-line hint shown under the input.
     pub fn hint(self) -> &'static str {
         match self {
@@ -343,6 +353,19 @@ mod tests {
             assert!((back - (v * 1.1 + 0.01)).abs() < 1e-9, "{p:?}");
             assert_eq!(Param::from_key(p.key()), Some(p));
         }
+    }
+
+    #[test]
+    fn evt_pages_name_both_machines() {
+        assert_eq!(
+            Param::MotorTorque.label_for(ArchId::TwoModeEvt),
+            "MG2 rated torque"
+        );
+        assert_eq!(Param::MotorTorque.label_for(ArchId::BIsg), "Rated torque");
+        assert_eq!(
+            Param::Mg1Speed.label_for(ArchId::OneModeEvt),
+            "MG1 rated speed"
+        );
     }
 
     #[test]
