@@ -339,6 +339,8 @@ pub struct MapPlot {
     ys: Vec<f64>,
     color: &'static str,
     on: Vec<bool>,
+    /// Efficiency at each sample's operating point (NaN where the component is idle).
+    eff: Vec<f64>,
 }
 
 impl MapPlot {
@@ -353,7 +355,20 @@ impl MapPlot {
         let a = self.chart.area;
         let px = self.chart.x.map(x).clamp(a.x, a.right());
         let py = self.chart.y.map(y).clamp(a.y, a.bottom());
-        let text = format!("{} rpm, {} N·m", fixed(x, 0), fixed(y, 0));
+        let text = match self
+            .eff
+            .get(i)
+            .copied()
+            .filter(|e| e.is_finite() && *e > 0.0)
+        {
+            Some(e) => format!(
+                "{} rpm, {} N·m, η {} %",
+                fixed(x, 0),
+                fixed(y, 0),
+                fixed(100.0 * e, 1)
+            ),
+            None => format!("{} rpm, {} N·m", fixed(x, 0), fixed(y, 0)),
+        };
         let tx = if px > a.x + a.w * 0.6 {
             px - 10.0
         } else {
@@ -497,6 +512,19 @@ pub fn engine_map(doc: &VehicleDoc, trace: &Trace) -> MapPlot {
     c.legend("full load", INK, Swatch::Line { dashed: false });
     c.legend("best efficiency", "#0b7285", Swatch::Line { dashed: true });
     c.legend("running", colors::ENGINE, Swatch::Dot);
+    let eff_at = trace
+        .engine_speed_rpm
+        .iter()
+        .zip(&trace.engine_torque_nm)
+        .zip(&on)
+        .map(|((n, t), o)| {
+            if *o {
+                e.efficiency(rpm_to_rad_per_s(*n), *t)
+            } else {
+                f64::NAN
+            }
+        })
+        .collect();
     MapPlot {
         name: "engine-map",
         svg: c.finish(),
@@ -505,6 +533,7 @@ pub fn engine_map(doc: &VehicleDoc, trace: &Trace) -> MapPlot {
         ys: trace.engine_torque_nm.clone(),
         color: colors::ENGINE,
         on,
+        eff: eff_at,
     }
 }
 
@@ -609,6 +638,18 @@ pub fn machine_map(
     c.dots(&px, &py, color, 2.6, 0.6);
     c.legend("envelope", INK, Swatch::Line { dashed: false });
     c.legend("working", color, Swatch::Dot);
+    let eff_at = speed_rpm
+        .iter()
+        .zip(torque_nm)
+        .zip(&on)
+        .map(|((n, t), o)| {
+            if *o {
+                m.efficiency(rpm_to_rad_per_s(*n), *t)
+            } else {
+                f64::NAN
+            }
+        })
+        .collect();
     MapPlot {
         name: id,
         svg: c.finish(),
@@ -617,6 +658,7 @@ pub fn machine_map(
         ys: torque_nm.to_vec(),
         color,
         on,
+        eff: eff_at,
     }
 }
 
@@ -909,7 +951,25 @@ mod tests {
             .iter()
             .position(|o| *o == 1)
             .expect("engine runs");
-        assert!(em.overlay(running).contains("rpm"));
+        let ring = em.overlay(running);
+        assert!(ring.contains("rpm") && ring.contains("η "), "{ring}");
+        // The read-out is the engine model's efficiency at that point.
+        let e = Engine::from_doc(&doc.engine);
+        let eta = e.efficiency(
+            rpm_to_rad_per_s(tr.engine_speed_rpm[running]),
+            tr.engine_torque_nm[running],
+        );
+        assert!(
+            ring.contains(&format!("η {} %", fixed(100.0 * eta, 1))),
+            "{ring}"
+        );
+        let moving = tr
+            .machine_torque_nm
+            .iter()
+            .zip(&tr.machine_speed_rpm)
+            .position(|(t, n)| t.abs() > 5.0 && n.abs() > 100.0)
+            .expect("MG2 works");
+        assert!(mm.overlay(moving).contains("η "));
     }
 
     #[test]
