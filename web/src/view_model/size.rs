@@ -890,9 +890,20 @@ pub fn heatmap(report: &Report) -> Option<Pickable> {
             Swatch::Line { dashed: true },
         );
     }
+    // Where the NSGA-II search sampled (clickable like the grid).
+    let (nx, ny): (Vec<f64>, Vec<f64>) = report
+        .nsga2
+        .iter()
+        .map(|e| (e.rated_speed_rpm, e.rated_torque_nm))
+        .unzip();
+    if !nx.is_empty() {
+        c.dots(&nx, &ny, "#f08c00", 2.2, 0.9);
+        c.legend("NSGA-II", "#f08c00", Swatch::Dot);
+    }
     // Markers.
     let mut points: Vec<(f64, f64, Pick)> = s
         .iter()
+        .chain(&report.nsga2)
         .map(|e| (e.rated_speed_rpm, e.rated_torque_nm, Pick::from(e)))
         .collect();
     if let Some(b) = &report.baseline {
@@ -1412,6 +1423,7 @@ mod tests {
         assert!(pp.svg.contains("Pareto front"));
         assert_eq!(report.nsga2.len(), 9);
         assert!(pp.svg.contains("NSGA-II designs"));
+        assert!(hm.svg.contains("NSGA-II"));
         let lines = summary(&report);
         assert!(lines[0].1.contains("N·m"));
     }
