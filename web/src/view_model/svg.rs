@@ -646,16 +646,29 @@ impl Chart {
     }
 
     /// The legend, right-aligned on the title line, or on a line of its own under the title
-    /// when both do not fit (charts that may need it leave a top margin of about 46).
+    /// when both do not fit (charts that may need it leave a top margin of about 46). A line
+    /// wider than the plot area uses the chart's whole width; what still does not fit continues
+    /// on the title line.
     fn legend_svg(&self) -> String {
         let mut s = String::new();
         let title_w = 7.4 * self.title.chars().count() as f64;
-        let own_line = title_w + self.legend_width() + 12.0 > self.area.w;
-        let y = if own_line { 33.0 } else { 14.0 };
-        let mut x = self.area.right();
+        let legend_w = self.legend_width();
+        let own_line = title_w + legend_w + 12.0 > self.area.w;
+        let mut y = if own_line { 33.0 } else { 14.0 };
+        let (left, right) = if own_line && legend_w > self.area.right() - 4.0 {
+            (4.0, self.width - 4.0)
+        } else {
+            (f64::NEG_INFINITY, self.area.right())
+        };
+        let mut x = right;
         for item in self.legend.iter().rev() {
             let text_w = 6.2 * item.label.chars().count() as f64;
             let w = text_w + 22.0;
+            if x - w < left && y > 14.0 {
+                // Continue on the title line, right-aligned.
+                y = 14.0;
+                x = right;
+            }
             x -= w;
             let sw = match item.swatch {
                 Swatch::Line { dashed } => format!(
@@ -990,6 +1003,42 @@ mod tests {
         // Tags balance (a cheap well-formedness check).
         assert_eq!(svg.matches("<g").count(), svg.matches("</g>").count());
         assert_eq!(svg.matches("<svg").count(), svg.matches("</svg>").count());
+    }
+
+    #[test]
+    fn a_long_legend_stays_inside_the_chart() {
+        let mut c = Chart::new(
+            "l",
+            "A long chart title, long enough",
+            560.0,
+            410.0,
+            (64.0, 92.0, 48.0, 46.0),
+            (0.0, 1.0),
+            (0.0, 1.0),
+            "x",
+            "y",
+        );
+        for label in [
+            "peak accel. ≥ 3.5",
+            "80–129 ≤ 10.4",
+            "0–96 ≤ 9.9",
+            "top speed ≥ 178",
+            "NSGA-II",
+            "optimum",
+        ] {
+            c.legend(label, "#123456", Swatch::Dot);
+        }
+        let svg = c.finish();
+        // Every legend text starts inside the chart's width.
+        for part in svg.split("<text x=\"").skip(1) {
+            let x: f64 = part
+                .split('"')
+                .next()
+                .and_then(|v| v.parse().ok())
+                .expect("a number");
+            assert!((0.0..560.0).contains(&x), "text at x = {x}");
+        }
+        assert!(svg.contains("peak accel.") && svg.contains("optimum"));
     }
 
     #[test]
