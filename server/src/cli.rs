@@ -3,9 +3,7 @@
 use crate::api::compare_table;
 use crate::error::ApiError;
 use crate::jobs::JobsConfig;
-use crate::optimize::{
-    evaluation_pool, optimize, planned_evaluations, OptimizeReport, OptimizeRequest,
-};
+use crate::optimize::{evaluation_pool, optimize, OptimizeReport, OptimizeRequest};
 use crate::{app, table, AppState};
 use clap::{Args, Parser, Subcommand};
 use serde::de::DeserializeOwned;
@@ -163,11 +161,8 @@ pub struct OptimizeArgs {
 /// The vehicle override that sets every machine's loss scaling (MG1 too, on the EVTs).
 fn loss_scaling_override(arch: ArchId, scaling: LossScaling) -> Value {
     let mut hybrid = serde_json::json!({"traction_machine": {"loss_scaling": scaling}});
-    let has_generator = preset(arch)
-        .ok()
-        .and_then(|d| d.hybrid)
-        .is_some_and(|h| h.generator.is_some());
-    if has_generator {
+    // The EVTs, and only they, have an MG1 (the vehicle document requires it).
+    if arch.is_evt() {
         hybrid["generator"] = serde_json::json!({"loss_scaling": scaling});
     }
     serde_json::json!({ "hybrid": hybrid })
@@ -571,7 +566,7 @@ fn run_optimize(args: &OptimizeArgs) -> Result<(), CliError> {
     // Every problem is checked before any runs, so a bad flag fails at once.
     let mut planned = Vec::with_capacity(requests.len());
     for (arch, request) in archs.iter().zip(&requests) {
-        planned.push((*arch, planned_evaluations(&request.problem()?)));
+        planned.push((*arch, request.problem()?.planned_evaluations()));
     }
     let pool = evaluation_pool(args.threads).map_err(CliError::Usage)?;
     let started = Instant::now();

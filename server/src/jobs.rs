@@ -7,7 +7,7 @@
 //! starts (see [`Store::open`]).
 
 use crate::error::ApiError;
-use crate::optimize::{evaluation_pool, planned_evaluations, run_parallel, OptimizeReport};
+use crate::optimize::{evaluation_pool, run_parallel, OptimizeReport};
 use crate::optimize::{OptimizeRequest, PaperSizing};
 use crate::store::{now_ms, rfc3339, JobRow, Recovery, Status, Store};
 use serde::{Deserialize, Serialize};
@@ -288,7 +288,7 @@ impl Jobs {
     /// Validates and queues a request. Blocking (the store).
     pub fn submit(&self, request: &OptimizeRequest) -> Result<JobCreated, ApiError> {
         let problem = request.problem()?;
-        let total = planned_evaluations(&problem) as u64;
+        let total = problem.planned_evaluations() as u64;
         let text = serde_json::to_string(request).map_err(ApiError::internal)?;
         let id = uuid::Uuid::new_v4().simple().to_string();
         let mut queue = lock(&self.queue);

@@ -305,12 +305,6 @@ fn check_bounds(p: &SizingProblem) -> Result<(), SimError> {
     Ok(())
 }
 
-/// Evaluations a run of `problem` plans (the baseline machine, the grid, the NSGA-II search,
-/// the refinement budget), as `sim_core::optimize::run` counts them.
-pub fn planned_evaluations(problem: &SizingProblem) -> usize {
-    problem.planned_evaluations()
-}
-
 /// The conventional vehicle's urban mpg (kinematic), computed once per process.
 pub fn conventional_urban_mpg() -> sim_core::Result<f64> {
     static CACHE: OnceLock<f64> = OnceLock::new();
@@ -591,7 +585,7 @@ mod tests {
             .expect("a hybrid");
         assert_eq!(p, base);
         assert_eq!(
-            planned_evaluations(&p),
+            p.planned_evaluations(),
             20 * 20 + 1 + (1 + 12 * 6) + 25 * 3 + 3
         );
     }
@@ -620,7 +614,7 @@ mod tests {
         assert_eq!(p.pareto.seed, 3);
         assert!(!p.generator_follows_motor);
         // Baseline + 3 × 4 grid + NSGA-II (1 discovery + 6 × 2).
-        assert_eq!(planned_evaluations(&p), 13 + 13);
+        assert_eq!(p.planned_evaluations(), 13 + 13);
     }
 
     #[test]

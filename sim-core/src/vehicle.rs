@@ -467,7 +467,7 @@ impl VehicleDoc {
                 0.5,
                 1.0,
             );
-            let evt_arch = matches!(self.architecture, ArchId::OneModeEvt | ArchId::TwoModeEvt);
+            let evt_arch = self.architecture.is_evt();
             match (&h.evt, evt_arch) {
                 (None, true) => c.push(SimError::invalid(
                     "hybrid.evt",

@@ -49,7 +49,7 @@ const EVT_ENGINE_SPEEDS_RPM: [f64; 6] = [1000.0, 1400.0, 2000.0, 2800.0, 3900.0,
 /// Engine speeds the EVTs add in the full-pedal tests ([`Hybrid::for_full_load`]): this many,
 /// evenly spaced in log speed from 1000 rpm to the engine's peak-power speed. Measured one-mode /
 /// two-mode 0-96 km/h: 16.57 / 10.08 s with the strategy's 6 speeds alone, 15.65 / 9.84 s with
-/// 12, 15.33 / 9.72 s with 24, 15.15 / 9.66 s with 64.
+/// 12, 15.33 / 9.72 s with 24, 15.15 / 9.66 s with 64; the six plus 24 (shipped): 15.31 / 9.72 s.
 const FULL_LOAD_EVT_SPEEDS: usize = 24;
 /// Machine torque splits tried for the mild hybrids, as fractions of the envelope.
 const SPLITS: [f64; 9] = [-1.0, -0.6, -0.3, -0.1, 0.0, 0.1, 0.3, 0.6, 1.0];
@@ -670,6 +670,7 @@ impl Hybrid {
                 continue;
             }
             let (t_mc, coupling) = self.crank_torque(t_m, w_m);
+            let (loss_m, p_m) = Self::machine_power(&self.machine, w_m, t_m);
             let mut t_e = t_need - t_mc;
             let mut t_w = t_wheel_dl;
             let fuel;
@@ -697,7 +698,7 @@ impl Hybrid {
                         t_e,
                         w_m,
                         t_m,
-                        loss_m: Self::machine_power(&self.machine, w_m, t_m).0,
+                        loss_m,
                         trans_loss: belt + b.cvt.spin_torque(w) * w + coupling,
                         conv_loss,
                         t_wheel: t_w,
@@ -705,12 +706,7 @@ impl Hybrid {
                         p_j,
                         ..Default::default()
                     };
-                    consider(self.finish(
-                        ctx,
-                        o,
-                        Self::machine_power(&self.machine, w_m, t_m).1,
-                        started,
-                    ));
+                    consider(self.finish(ctx, o, p_m, started));
                     continue;
                 }
                 fuel = 0.0;
@@ -727,7 +723,7 @@ impl Hybrid {
                 fuel,
                 w_m,
                 t_m,
-                loss_m: Self::machine_power(&self.machine, w_m, t_m).0,
+                loss_m,
                 trans_loss: trans + coupling,
                 conv_loss,
                 t_wheel: t_w,
@@ -735,12 +731,7 @@ impl Hybrid {
                 p_j,
                 ..Default::default()
             };
-            consider(self.finish(
-                ctx,
-                o,
-                Self::machine_power(&self.machine, w_m, t_m).1,
-                started,
-            ));
+            consider(self.finish(ctx, o, p_m, started));
         }
     }
 

@@ -48,6 +48,11 @@ impl ArchId {
         }
     }
 
+    /// The electric variable transmissions: the architectures with a second machine (MG1).
+    pub fn is_evt(self) -> bool {
+        matches!(self, ArchId::OneModeEvt | ArchId::TwoModeEvt)
+    }
+
     /// Human-readable name.
     pub fn name(self) -> &'static str {
         match self {

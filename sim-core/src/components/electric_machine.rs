@@ -107,6 +107,11 @@ pub struct ElectricMachineDoc {
 use crate::error::check_prefixed as check;
 
 impl ElectricMachineDoc {
+    /// Rated power, W: rated torque times rated speed over the base-speed ratio k.
+    pub fn rated_power_w(&self) -> f64 {
+        self.rated_torque_nm * rpm_to_rad_per_s(self.rated_speed_rpm) / self.base_speed_ratio
+    }
+
     /// Every out-of-range field, named `{prefix}.{field}` (just `{field}` for an empty prefix).
     pub fn validate(&self, prefix: &str) -> Vec<SimError> {
         let mut e = Vec::new();

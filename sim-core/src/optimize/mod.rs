@@ -285,12 +285,9 @@ impl SizingProblem {
 
 /// Rated power of a document's traction machine, kW (0 without one).
 pub fn rated_power_kw(doc: &VehicleDoc) -> f64 {
-    doc.hybrid.as_ref().map_or(0.0, |h| {
-        let m = &h.traction_machine;
-        m.rated_torque_nm * crate::units::rpm_to_rad_per_s(m.rated_speed_rpm)
-            / m.base_speed_ratio
-            / 1000.0
-    })
+    doc.hybrid
+        .as_ref()
+        .map_or(0.0, |h| h.traction_machine.rated_power_w() / 1000.0)
 }
 
 /// Rated power of every machine of a document (traction machine and MG1), kW.
@@ -298,11 +295,7 @@ fn all_machines_power_kw(doc: &VehicleDoc) -> f64 {
     doc.hybrid.as_ref().map_or(0.0, |h| {
         std::iter::once(&h.traction_machine)
             .chain(h.generator.as_ref())
-            .map(|m| {
-                m.rated_torque_nm * crate::units::rpm_to_rad_per_s(m.rated_speed_rpm)
-                    / m.base_speed_ratio
-                    / 1000.0
-            })
+            .map(|m| m.rated_power_w() / 1000.0)
             .sum()
     })
 }
@@ -325,6 +318,13 @@ pub struct Violation {
     pub value: f64,
     /// The bound it breaks.
     pub limit: f64,
+}
+
+impl Violation {
+    /// How far past its bound, relative to the bound; `None` for a figure never reached (NaN).
+    pub fn relative(&self) -> Option<f64> {
+        Some(((self.value - self.limit) / self.limit).abs()).filter(|r| r.is_finite())
+    }
 }
 
 /// One evaluated design.
@@ -521,9 +521,8 @@ fn penalized(e: &Evaluation) -> f64 {
         0.0
     };
     for v in &e.violations {
-        let rel = ((v.value - v.limit) / v.limit).abs();
         // A figure never reached (e.g. 96 km/h within the test time) is NaN: a full penalty.
-        cost += 2.0 + 50.0 * if rel.is_finite() { rel.min(2.0) } else { 2.0 };
+        cost += 2.0 + 50.0 * v.relative().map_or(2.0, |r| r.min(2.0));
     }
     cost
 }

@@ -84,14 +84,7 @@ fn other_violations(e: &Evaluation) -> f64 {
     e.violations
         .iter()
         .filter(|v| v.constraint != "t_0_96_kph_s")
-        .map(|v| {
-            let rel = ((v.value - v.limit) / v.limit).abs();
-            if rel.is_finite() {
-                rel
-            } else {
-                1.0
-            }
-        })
+        .map(|v| v.relative().unwrap_or(1.0))
         .sum()
 }
 

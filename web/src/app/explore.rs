@@ -936,7 +936,7 @@ fn Plots(o: Arc<Explored>, cursor: RwSignal<usize>, ctx: Ctx) -> impl IntoView {
     let od = o.clone();
     let ol = o.clone();
     let or = o.clone();
-    let evt = matches!(arch, ArchId::OneModeEvt | ArchId::TwoModeEvt);
+    let evt = arch.is_evt();
     let _ = ctx;
     // Play: the cursor sweeps the cycle in about 30 s.
     let playing: StoredValue<Option<IntervalHandle>> = StoredValue::new(None);

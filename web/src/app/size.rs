@@ -377,7 +377,7 @@ pub fn Size(ctx: Ctx, active: Signal<bool>) -> impl IntoView {
                     {field_error("pareto.generations")}
                     {field_error("pareto.seed")}
                 </fieldset>
-                <Show when=move || form.with(|f| matches!(f.arch, ArchId::OneModeEvt | ArchId::TwoModeEvt))>
+                <Show when=move || form.with(|f| f.arch.is_evt())>
                     <div class="field inline">
                         <input
                             type="checkbox"

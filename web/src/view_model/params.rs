@@ -138,7 +138,7 @@ impl Param {
 
     /// Label of the input on `arch`'s page: the EVTs' traction machine is MG2.
     pub fn label_for(self, arch: ArchId) -> &'static str {
-        let evt = matches!(arch, ArchId::OneModeEvt | ArchId::TwoModeEvt);
+        let evt = arch.is_evt();
         match self {
             Param::MotorTorque if evt => "MG2 rated torque",
             Param::MotorSpeed if evt => "MG2 rated speed",
@@ -184,9 +184,7 @@ impl Param {
     pub fn applies(self, arch: ArchId) -> bool {
         match self {
             Param::Mass => true,
-            Param::Mg1Torque | Param::Mg1Speed => {
-                matches!(arch, ArchId::OneModeEvt | ArchId::TwoModeEvt)
-            }
+            Param::Mg1Torque | Param::Mg1Speed => arch.is_evt(),
             _ => arch != ArchId::Conventional,
         }
     }

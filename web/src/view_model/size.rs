@@ -229,23 +229,39 @@ impl SizeForm {
         if mass.is_finite() && !(0.0..=20.0).contains(&mass) {
             errs.push(("mass_kg_per_kw".into(), "0..=20 kg/kW".into()));
         }
+        // Whole numbers here; their ranges are sim-core's (`ParetoSearch::validate`).
         let mut pareto = [0u64; 3];
-        for ((slot, text), (key, lo, hi)) in pareto.iter_mut().zip(&self.pareto).zip([
-            ("population", 4, ParetoSearch::MAX_POPULATION as u64),
-            ("generations", 0, ParetoSearch::MAX_GENERATIONS as u64),
-            ("seed", 0, u64::MAX),
-        ]) {
+        let errs_before = errs.len();
+        for ((slot, text), key) in
+            pareto
+                .iter_mut()
+                .zip(&self.pareto)
+                .zip(["population", "generations", "seed"])
+        {
             match text.trim().parse::<u64>() {
-                Ok(v) if (lo..=hi).contains(&v) => *slot = v,
-                _ => errs.push((
+                Ok(v) => *slot = v,
+                Err(_) => errs.push((
                     format!("pareto.{key}"),
-                    if key == "seed" {
-                        format!("`{text}`: a whole number ≥ 0")
-                    } else {
-                        format!("`{text}`: a whole number {lo}..={hi}")
-                    },
+                    format!("`{text}` is not a whole number"),
                 )),
             }
+        }
+        let search = ParetoSearch {
+            population: usize::try_from(pareto[0]).unwrap_or(usize::MAX),
+            generations: usize::try_from(pareto[1]).unwrap_or(usize::MAX),
+            seed: pareto[2],
+        };
+        let parsed = errs.len() == errs_before;
+        if let (
+            true,
+            Err(sim_core::SimError::InvalidField {
+                field,
+                value,
+                allowed,
+            }),
+        ) = (parsed, search.validate())
+        {
+            errs.push((field, format!("`{value}`: a whole number {allowed}")));
         }
         if !errs.is_empty() {
             return Err(errs);
@@ -259,7 +275,7 @@ impl SizeForm {
             "objective": self.objective,
             "constraints": Value::Object(constraints),
             "mass_kg_per_kw": mass,
-            "pareto": {"population": pareto[0], "generations": pareto[1], "seed": pareto[2]},
+            "pareto": search,
             "generator_follows_motor": self.generator_follows_motor,
         });
         if let (Some(v), Some(obj)) = (vehicle, body.as_object_mut()) {
@@ -420,9 +436,8 @@ pub fn job_lines(json: &str) -> Result<Vec<JobLine>, String> {
                 .replace('T', " ");
             let outcome = match (&j.optimum, j.status.as_str()) {
                 (Some(o), _) => format!(
-                    "{} N·m, {} rpm ({} kW): {} mpg{}",
-                    fixed(o.rated_torque_nm, 0),
-                    fixed(o.rated_speed_rpm, 0),
+                    "{} ({} kW): {} mpg{}",
+                    rating(o.rated_torque_nm, o.rated_speed_rpm),
                     fixed(o.rated_power_kw, 1),
                     fixed(o.urban_mpg, 1),
                     if o.feasible { "" } else { " (infeasible)" }
@@ -1189,6 +1204,11 @@ pub fn pareto_plot(report: &Report) -> Option<Pickable> {
     })
 }
 
+/// A machine rating in words, e.g. `120 N·m, 14000 rpm`.
+fn rating(torque_nm: f64, speed_rpm: f64) -> String {
+    format!("{} N·m, {} rpm", fixed(torque_nm, 0), fixed(speed_rpm, 0))
+}
+
 /// The result in words: (label, value).
 pub fn summary(report: &Report) -> Vec<(String, String)> {
     let o = &report.optimum;
@@ -1196,9 +1216,8 @@ pub fn summary(report: &Report) -> Vec<(String, String)> {
         (
             "Optimum".to_string(),
             format!(
-                "{} N·m, {} rpm ({} kW)",
-                fixed(o.rated_torque_nm, 0),
-                fixed(o.rated_speed_rpm, 0),
+                "{} ({} kW)",
+                rating(o.rated_torque_nm, o.rated_speed_rpm),
                 fixed(o.rated_power_kw, 1)
             ),
         ),
@@ -1224,11 +1243,7 @@ pub fn summary(report: &Report) -> Vec<(String, String)> {
             1,
             (
                 "MG1 with it".into(),
-                format!(
-                    "{} N·m, {} rpm",
-                    fixed(g.rated_torque_nm, 0),
-                    fixed(g.rated_speed_rpm, 0)
-                ),
+                rating(g.rated_torque_nm, g.rated_speed_rpm),
             ),
         );
     }
@@ -1236,9 +1251,8 @@ pub fn summary(report: &Report) -> Vec<(String, String)> {
         v.push((
             "Baseline machine".into(),
             format!(
-                "{} N·m, {} rpm: {} mpg",
-                fixed(b.rated_torque_nm, 0),
-                fixed(b.rated_speed_rpm, 0),
+                "{}: {} mpg",
+                rating(b.rated_torque_nm, b.rated_speed_rpm),
                 fixed(b.urban_mpg, 2)
             ),
         ));
@@ -1247,9 +1261,8 @@ pub fn summary(report: &Report) -> Vec<(String, String)> {
         v.push((
             "Paper (Table 2)".into(),
             format!(
-                "{} N·m, {} rpm: {} mpg",
-                fixed(p.rated_torque_nm, 0),
-                fixed(p.rated_speed_rpm, 0),
+                "{}: {} mpg",
+                rating(p.rated_torque_nm, p.rated_speed_rpm),
                 fixed(p.urban_mpg, 1)
             ),
         ));
