@@ -164,11 +164,16 @@ pub async fn simulate(ApiJson(request): ApiJson<SimulateRequest>) -> Result<Json
         .await
         .map_err(ApiError::internal)??;
     let mut body = serde_json::to_value(&result.summary).map_err(ApiError::internal)?;
-    if let (Some(trace), Value::Object(map)) = (&result.trace, &mut body) {
-        map.insert(
-            "trace".into(),
-            serde_json::to_value(trace).map_err(ApiError::internal)?,
-        );
+    if let Value::Object(map) = &mut body {
+        // The run's validity is in `validity`; `valid` repeats its verdict at the top so that a
+        // client cannot miss it.
+        map.insert("valid".into(), Value::Bool(result.summary.validity.valid));
+        if let Some(trace) = &result.trace {
+            map.insert(
+                "trace".into(),
+                serde_json::to_value(trace).map_err(ApiError::internal)?,
+            );
+        }
     }
     Ok(Json(body))
 }
@@ -192,10 +197,16 @@ pub struct CompareEntry {
     pub composite_gain_pct: f64,
     /// Urban mpg, charge-sustaining corrected.
     pub urban_mpg_charge_sustaining: f64,
-    /// 0-96 km/h, s.
+    /// 0-96 km/h under the performance rule (battery assisting from the rated SOC), s.
     pub t_0_96_kph_s: f64,
+    /// 0-96 km/h sustained (from the SOC floor), s; absent for the conventional vehicle.
+    pub t_0_96_kph_s_sustained: Option<f64>,
     /// The paper's values.
     pub paper: PaperTable1,
+    /// Every run and test behind the row is valid.
+    pub valid: bool,
+    /// Why not, one line each (empty when valid).
+    pub violations: Vec<String>,
 }
 
 /// The paper's Table 1 row.
@@ -223,6 +234,9 @@ impl From<CompareRow> for CompareEntry {
             composite_gain_pct: r.composite_gain_pct,
             urban_mpg_charge_sustaining: r.urban_mpg_charge_sustaining,
             t_0_96_kph_s: r.t_0_96_kph_s,
+            t_0_96_kph_s_sustained: r.t_0_96_kph_s_sustained,
+            valid: r.validity.valid,
+            violations: r.validity.lines(),
             paper: PaperTable1 {
                 urban_mpg: r.paper[0],
                 highway_mpg: r.paper[1],

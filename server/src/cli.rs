@@ -9,7 +9,7 @@ use clap::{Args, Parser, Subcommand};
 use serde::de::DeserializeOwned;
 use serde::Serialize;
 use serde_json::Value;
-use sim_core::analysis::{fuel_economy, performance};
+use sim_core::analysis::{fuel_economy, performance, Validity};
 use sim_core::components::electric_machine::LossScaling;
 use sim_core::cycles::parse_csv;
 use sim_core::optimize::{Objective, ParetoSearch, Progress, SearchMethod};
@@ -30,6 +30,10 @@ use std::time::{Duration, Instant};
 #[derive(Debug, Parser)]
 #[command(name = "hevlab", version)]
 pub struct Cli {
+    /// Print the figures of an invalid result (flagged, with its violations) and exit 0,
+    /// instead of refusing it with exit status 3.
+    #[arg(long, global = true)]
+    pub allow_invalid: bool,
     /// What to do.
     #[command(subcommand)]
     pub command: Command,
@@ -283,7 +287,17 @@ pub enum CliError {
     },
     /// Inputs that contradict each other.
     Usage(String),
+    /// A result that is not valid (see `sim_core::analysis::validity`), refused.
+    Invalid {
+        /// What was computed.
+        what: String,
+        /// One line per violation.
+        violations: Vec<String>,
+    },
 }
+
+/// Exit status of a refused invalid result (1 is every other error, 2 clap's usage errors).
+pub const EXIT_INVALID: u8 = 3;
 
 impl fmt::Display for CliError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
@@ -292,6 +306,19 @@ impl fmt::Display for CliError {
             CliError::InFile { path, error } => write!(f, "{}: {error}", path.display()),
             CliError::Io { action, error } => write!(f, "{action}: {error}"),
             CliError::Usage(message) => f.write_str(message),
+            CliError::Invalid { what, violations } => {
+                writeln!(
+                    f,
+                    "{what} is not a valid result ({} violation{}), so no figures are printed \
+                     (--allow-invalid prints them, flagged):",
+                    violations.len(),
+                    if violations.len() == 1 { "" } else { "s" }
+                )?;
+                for v in violations {
+                    writeln!(f, "  - {v}")?;
+                }
+                Ok(())
+            }
         }
     }
 }
@@ -315,6 +342,10 @@ impl From<ApiError> for CliError {
 pub fn main() -> ExitCode {
     match run(Cli::parse()) {
         Ok(()) => ExitCode::SUCCESS,
+        Err(e @ CliError::Invalid { .. }) => {
+            eprint!("error: {e}");
+            ExitCode::from(EXIT_INVALID)
+        }
         Err(e) => {
             eprintln!("error: {e}");
             ExitCode::FAILURE
@@ -324,6 +355,7 @@ pub fn main() -> ExitCode {
 
 /// Runs one parsed command.
 pub fn run(cli: Cli) -> Result<(), CliError> {
+    let allow = cli.allow_invalid;
     match cli.command {
         Command::FuelEconomy {
             vehicle,
@@ -337,25 +369,30 @@ pub fn run(cli: Cli) -> Result<(), CliError> {
                 doc.name,
                 method.as_str()
             );
-            emit_report(&report, json, &title)
+            emit_report(&report, &report.validity, json, &title, allow)
         }
         Command::Performance { vehicle, json } => {
             let doc = load_vehicle(&vehicle)?;
             let report = performance(&doc)?;
-            emit_report(&report, json, &format!("Performance of {}", doc.name))
+            let title = format!(
+                "Performance of {} ({})",
+                doc.name,
+                sim_core::analysis::performance::PERFORMANCE_RULE
+            );
+            emit_report(&report, &report.validity, json, &title, allow)
         }
-        Command::Simulate(args) => run_simulate(&args),
+        Command::Simulate(args) => run_simulate(&args, allow),
         Command::Preset { arch } => {
             emit(&preset(arch)?.to_json());
             Ok(())
         }
         Command::Optimize(args) => run_optimize(&args),
-        Command::Compare { json } => run_compare(json),
+        Command::Compare { json } => run_compare(json, allow),
         Command::Serve(args) => serve(args),
     }
 }
 
-fn run_simulate(args: &SimulateArgs) -> Result<(), CliError> {
+fn run_simulate(args: &SimulateArgs, allow: bool) -> Result<(), CliError> {
     let doc = load_vehicle(&args.vehicle)?;
     let cycle = match (&args.cycle_file, &args.cycle) {
         (Some(path), _) => {
@@ -397,7 +434,13 @@ fn run_simulate(args: &SimulateArgs) -> Result<(), CliError> {
         cycle.name,
         args.method.as_str()
     );
-    emit_report(&result.summary, args.json, &title)
+    emit_report(
+        &result.summary,
+        &result.summary.validity,
+        args.json,
+        &title,
+        allow,
+    )
 }
 
 /// The vehicle the arguments name, with the traction machine resized if asked; `--arch` and
@@ -740,8 +783,18 @@ fn optimize_table(reports: &[OptimizeReport], elapsed_s: f64) -> String {
     )
 }
 
-fn run_compare(json: bool) -> Result<(), CliError> {
+fn run_compare(json: bool, allow: bool) -> Result<(), CliError> {
     let rows = compare_table()?;
+    let violations: Vec<String> = rows
+        .iter()
+        .flat_map(|r| r.violations.iter().map(move |v| format!("{}: {v}", r.arch)))
+        .collect();
+    if !violations.is_empty() && !allow {
+        return Err(CliError::Invalid {
+            what: "Table 1".into(),
+            violations,
+        });
+    }
     if json {
         emit(&serde_json::to_string_pretty(rows).unwrap_or_default());
         return Ok(());
@@ -758,6 +811,9 @@ fn run_compare(json: bool) -> Result<(), CliError> {
                 pair(r.composite_mpg, r.paper.composite_mpg, 2),
                 format!("{:+.1}", r.composite_gain_pct),
                 pair(r.t_0_96_kph_s, r.paper.t_0_96_kph_s, 2),
+                r.t_0_96_kph_s_sustained
+                    .map_or("-".into(), |t| format!("{t:.2}")),
+                if r.valid { "yes" } else { "NO" }.into(),
             ]
         })
         .collect();
@@ -769,11 +825,15 @@ fn run_compare(json: bool) -> Result<(), CliError> {
         "composite mpg (paper)",
         "gain %",
         "0-96 km/h s (paper)",
+        "sustained 0-96 s",
+        "valid",
     ];
     emit(
         format!(
-            "The paper's Table 1, computed (kinematic method, EPA-adjusted US mpg)\n\n{}",
-            table::columns(&headers, &table_rows)
+            "The paper's Table 1, computed (kinematic method, EPA-adjusted US mpg; 0-96 km/h: {})\n\n{}{}",
+            sim_core::analysis::performance::PERFORMANCE_RULE,
+            table::columns(&headers, &table_rows),
+            invalid_block(&violations)
         )
         .trim_end(),
     );
@@ -787,14 +847,52 @@ fn read(path: &Path) -> Result<String, CliError> {
     })
 }
 
-/// Prints a report as pretty JSON or as a titled table.
-fn emit_report(report: &impl Serialize, json: bool, title: &str) -> Result<(), CliError> {
+/// The flag printed under a table of an invalid result (empty when valid).
+fn invalid_block(violations: &[String]) -> String {
+    if violations.is_empty() {
+        return String::new();
+    }
+    let mut out = format!(
+        "\nINVALID: {} violation{} (printed because of --allow-invalid):\n",
+        violations.len(),
+        if violations.len() == 1 { "" } else { "s" }
+    );
+    for v in violations {
+        out.push_str(&format!("  - {v}\n"));
+    }
+    out
+}
+
+/// Prints a report as pretty JSON or as a titled table; an invalid one is refused
+/// ([`CliError::Invalid`]) unless `allow`, and then flagged above and below the table.
+fn emit_report(
+    report: &impl Serialize,
+    validity: &Validity,
+    json: bool,
+    title: &str,
+    allow: bool,
+) -> Result<(), CliError> {
+    if !validity.valid && !allow {
+        return Err(CliError::Invalid {
+            what: title.to_string(),
+            violations: validity.lines(),
+        });
+    }
     // Reports are plain structs of numbers and strings: serializing them cannot fail.
     let value = serde_json::to_value(report).unwrap_or_default();
     if json {
         emit(&serde_json::to_string_pretty(&value).unwrap_or_default());
-    } else {
+    } else if validity.valid {
         emit(format!("{title}\n\n{}", table::render(&value)).trim_end());
+    } else {
+        let flag = invalid_block(&validity.lines());
+        emit(
+            format!(
+                "{title}\nINVALID RESULT: the figures below do not describe a valid run\n\n{}{flag}",
+                table::render(&value)
+            )
+            .trim_end(),
+        );
     }
     Ok(())
 }

@@ -3,6 +3,7 @@
 
 use crate::analysis::fuel_economy::fuel_economy;
 use crate::analysis::performance::performance;
+use crate::analysis::validity::Validity;
 use crate::architectures::ArchId;
 use crate::error::Result;
 use crate::presets::preset;
@@ -22,7 +23,7 @@ pub fn paper_table_1(arch: ArchId) -> [f64; 4] {
 }
 
 /// One computed row of Table 1.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct CompareRow {
     /// Architecture.
     pub arch: ArchId,
@@ -40,10 +41,14 @@ pub struct CompareRow {
     pub composite_gain_pct: f64,
     /// Urban mpg, charge-sustaining corrected.
     pub urban_mpg_charge_sustaining: f64,
-    /// 0-96 km/h, s.
+    /// 0-96 km/h under the performance rule (battery assisting from the rated SOC), s.
     pub t_0_96_kph_s: f64,
+    /// 0-96 km/h sustained (from the SOC floor), s; absent for the conventional vehicle.
+    pub t_0_96_kph_s_sustained: Option<f64>,
     /// The paper's urban, highway, composite mpg and 0-96 km/h s.
     pub paper: [f64; 4],
+    /// Validity of the fuel-economy runs and the performance tests behind the row.
+    pub validity: Validity,
 }
 
 /// Computes Table 1 for every architecture.
@@ -53,6 +58,9 @@ pub fn compare(method: Method) -> Result<Vec<CompareRow>> {
         let doc = preset(arch)?;
         let fe = fuel_economy(&doc, method)?;
         let perf = performance(&doc)?;
+        let mut validity = Validity::ok();
+        validity.absorb(&fe.validity, "");
+        validity.absorb(&perf.validity, "performance");
         rows.push(CompareRow {
             arch,
             urban_mpg: fe.urban.mpg,
@@ -63,10 +71,12 @@ pub fn compare(method: Method) -> Result<Vec<CompareRow>> {
             composite_gain_pct: 0.0,
             urban_mpg_charge_sustaining: fe.urban.mpg_charge_sustaining,
             t_0_96_kph_s: perf.t_0_96_kph_s,
+            t_0_96_kph_s_sustained: perf.sustained.map(|s| s.t_0_96_kph_s),
             paper: paper_table_1(arch),
+            validity,
         });
     }
-    let base = rows[0];
+    let base = rows[0].clone();
     for r in &mut rows {
         r.urban_gain_pct = 100.0 * (r.urban_mpg / base.urban_mpg - 1.0);
         r.highway_gain_pct = 100.0 * (r.highway_mpg / base.highway_mpg - 1.0);

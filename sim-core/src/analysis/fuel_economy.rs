@@ -3,6 +3,7 @@
 //! the 55/45 harmonic mean of the adjusted values (eq. 1). US gallons of gasoline, with the
 //! density and heating value in [`crate::fuel`].
 
+use crate::analysis::validity::{check_finite, RunViolation, Validity, ViolationKind};
 use crate::architectures::ArchId;
 use crate::cycles::Cycle;
 use crate::error::{Result, SimError};
@@ -51,6 +52,9 @@ pub struct CycleEconomy {
     pub soc_runs: Vec<SocRun>,
     /// The run behind these figures (for hybrids the SOC 0.60 run).
     pub run: RunSummary,
+    /// Valid when every run behind the figures is valid and the figures are finite; the
+    /// violations name their run (`ftp75 soc 0.52`).
+    pub validity: Validity,
 }
 
 /// One initial-SOC run of a hybrid.
@@ -99,6 +103,8 @@ pub struct FuelEconomyReport {
     pub highway: CycleEconomy,
     /// 55/45 harmonic mean of the adjusted values.
     pub composite: Composite,
+    /// Valid when both cycles' figures are.
+    pub validity: Validity,
 }
 
 fn gallons(g: f64) -> f64 {
@@ -157,13 +163,21 @@ pub fn cycle_economy(
         &[f64::NAN]
     };
     let mut runs = Vec::with_capacity(socs.len());
+    let mut validity = Validity::ok();
     for &soc in socs {
         let opts = SimOptions {
             method,
             soc_initial: if soc.is_nan() { None } else { Some(soc) },
             ..Default::default()
         };
-        runs.push(simulate(doc, cycle, &opts)?.summary);
+        let run = simulate(doc, cycle, &opts)?.summary;
+        let context = if soc.is_nan() {
+            cycle.id.clone()
+        } else {
+            format!("{} soc {soc:.2}", cycle.id)
+        };
+        validity.absorb(&run.validity, &context);
+        runs.push(run);
     }
     let soc_runs: Vec<SocRun> = runs
         .iter()
@@ -193,6 +207,30 @@ pub fn cycle_economy(
         let sxx: f64 = xs.iter().map(|x| (x - mx) * (x - mx)).sum();
         let sxy: f64 = xs.iter().zip(&ys).map(|(x, y)| (x - mx) * (y - my)).sum();
         let slope = if sxx > 1e-9 { sxy / sxx } else { 0.0 };
+        // The line is trusted between its runs and a span beyond them, not further: a
+        // correction to zero net energy from runs that all end far from it is a guess.
+        let (x_lo, x_hi) = xs
+            .iter()
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &x| {
+                (a.min(x), b.max(x))
+            });
+        let span = x_hi - x_lo;
+        if 0.0 < x_lo - span || 0.0 > x_hi + span {
+            let nearest = if x_lo > 0.0 { x_lo } else { x_hi };
+            validity.push(RunViolation {
+                kind: ViolationKind::CorrectionExtrapolated,
+                context: cycle.id.clone(),
+                at_s: None,
+                duration_s: None,
+                value: nearest,
+                limit: span,
+                unit: "kJ",
+                message: format!(
+                    "the charge-sustaining correction extrapolates to zero net battery energy from \
+                     runs at {x_lo:.0}..{x_hi:.0} kJ, more than their own spread ({span:.0} kJ) away"
+                ),
+            });
+        }
         1.0 / (my - slope * mx)
     } else {
         mean_u
@@ -201,6 +239,30 @@ pub fn cycle_economy(
     let run = runs.swap_remove(mid);
     let cold_pct = 100.0 * (run_mpg(&run, true) / run_mpg(&run, false) - 1.0);
     let mpg = mean_u * factor;
+    let mut figures = Validity::ok();
+    check_finite(
+        &mut figures,
+        &[
+            ("mpg", mpg),
+            ("mpg_charge_sustaining", cs_u * factor),
+            ("cold_start_penalty_pct", cold_pct),
+        ],
+    );
+    validity.absorb(&figures, &cycle.id);
+    if cs_u.is_finite() && cs_u <= 0.0 {
+        validity.push(RunViolation {
+            kind: ViolationKind::NotFinite,
+            context: cycle.id.clone(),
+            at_s: None,
+            duration_s: None,
+            value: cs_u,
+            limit: 0.0,
+            unit: "mpg",
+            message: format!(
+                "the charge-sustaining correction gives {cs_u:.1} mpg, not a fuel economy"
+            ),
+        });
+    }
     Ok(CycleEconomy {
         cycle: run.cycle.clone(),
         mpg,
@@ -215,6 +277,7 @@ pub fn cycle_economy(
         mpg_charge_sustaining_unadjusted: cs_u,
         soc_runs,
         run,
+        validity,
     })
 }
 
@@ -262,7 +325,11 @@ pub fn fuel_economy(doc: &VehicleDoc, method: Method) -> Result<FuelEconomyRepor
         });
     }
     let comp = composite_mpg(urban.mpg, highway.mpg);
+    let mut validity = Validity::ok();
+    validity.absorb(&urban.validity, "");
+    validity.absorb(&highway.validity, "");
     Ok(FuelEconomyReport {
+        validity,
         arch: doc.architecture,
         method,
         composite: Composite {

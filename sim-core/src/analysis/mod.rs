@@ -4,8 +4,10 @@ pub mod compare;
 pub mod energy_audit;
 pub mod fuel_economy;
 pub mod performance;
+pub mod validity;
 
 pub use compare::{compare, CompareRow};
 pub use energy_audit::EnergyAudit;
 pub use fuel_economy::{fuel_economy, FuelEconomyReport};
 pub use performance::{performance, PerformanceReport};
+pub use validity::{Validity, ViolationKind};

@@ -8,6 +8,7 @@
 //!   the full-pedal run rather than a kickdown from cruise).
 //! - Top speed and gradeability at 88.5 km/h: steady state, best ratio at full load.
 
+use crate::analysis::validity::{RunViolation, Validity, ViolationKind};
 use crate::architectures::conventional::{Conventional, PowertrainState, StepDemand};
 use crate::architectures::hybrid::Hybrid;
 use crate::architectures::ArchId;
@@ -21,8 +22,24 @@ pub const DT_S: f64 = 0.005;
 /// Converter lock-up during a full-pedal launch: at this speed ratio.
 pub const WOT_LOCKUP_SPEED_RATIO: f64 = 0.9;
 
-/// The seven performance figures.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+/// The performance rule: the state in which the tests run, named in every report.
+///
+/// **Rated** (the figures of the report, the paper's constraints, Explore, `hevlab performance`,
+/// `compare`, the optimizer and the Size page): the design as driven, launch and passing with
+/// the battery assisting from `hybrid.control.performance_soc` (presets: the strategy's target
+/// SOC, 0.60, where a charge-sustaining hybrid spends its time) within its power limits. Top
+/// speed and gradeability are steady states, so they are always sustained: the battery may not
+/// discharge beyond the accessories (SOC held at the floor).
+///
+/// **Sustained** ([`SustainedFigures`], hybrids only): the same launch and passing from the SOC
+/// floor, where the strategy may not propel from the battery: what the car does after a long
+/// climb has emptied the window.
+pub const PERFORMANCE_RULE: &str = "launch and passing with the battery assisting from \
+    hybrid.control.performance_soc (presets: 0.60, the strategy's target); top speed and \
+    gradeability sustained (SOC at the floor, the battery feeding only the accessories)";
+
+/// The seven performance figures, under [`PERFORMANCE_RULE`].
+#[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct PerformanceReport {
     /// Architecture.
     pub arch: ArchId,
@@ -40,16 +57,79 @@ pub struct PerformanceReport {
     pub t_80_129_kph_s: f64,
     /// Steepest grade held at a steady 88.5 km/h, %.
     pub gradeability_pct_at_88_kph: f64,
+    /// SOC at which launch and passing ran (absent for the conventional vehicle).
+    pub soc: Option<f64>,
+    /// The rule the figures follow ([`PERFORMANCE_RULE`]).
+    pub rule: &'static str,
+    /// Launch and passing from the SOC floor (hybrids; absent where the rated SOC is the floor).
+    pub sustained: Option<SustainedFigures>,
+    /// Valid when every figure was reached and is finite (a mark never reached within the
+    /// test's 60 s is a `test_incomplete` violation).
+    pub validity: Validity,
 }
 
-/// Runs the seven tests.
+/// Launch and passing figures of a hybrid from the SOC floor (battery not propelling).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct SustainedFigures {
+    /// The SOC floor they ran at.
+    pub soc: f64,
+    /// Peak acceleration, m/s².
+    pub peak_accel_mps2: f64,
+    /// 0-48 km/h, s.
+    pub t_0_48_kph_s: f64,
+    /// 0-96 km/h, s.
+    pub t_0_96_kph_s: f64,
+    /// 80.5-128.7 km/h, s.
+    pub t_80_129_kph_s: f64,
+}
+
+impl PerformanceReport {
+    fn with_validity(mut self) -> PerformanceReport {
+        let mut v = Validity::ok();
+        for (name, value, test) in [
+            ("top_speed_kph", self.top_speed_kph, "top speed"),
+            ("peak_accel_mps2", self.peak_accel_mps2, "launch"),
+            ("t_0_48_kph_s", self.t_0_48_kph_s, "0-48 km/h"),
+            ("t_0_96_kph_s", self.t_0_96_kph_s, "0-96 km/h"),
+            ("t_80_129_kph_s", self.t_80_129_kph_s, "80-129 km/h"),
+            (
+                "gradeability_pct_at_88_kph",
+                self.gradeability_pct_at_88_kph,
+                "gradeability",
+            ),
+        ] {
+            if !value.is_finite() {
+                v.push(RunViolation {
+                    kind: ViolationKind::TestIncomplete,
+                    context: name.to_string(),
+                    at_s: None,
+                    duration_s: None,
+                    value,
+                    limit: LAUNCH_LIMIT_S,
+                    unit: "s",
+                    message: format!(
+                        "the {test} test did not reach its mark within {LAUNCH_LIMIT_S} s of full pedal"
+                    ),
+                });
+            }
+        }
+        self.validity = v;
+        self
+    }
+}
+
+/// Longest full-pedal run of a launch, s: a mark not reached by then is reported as not reached.
+pub const LAUNCH_LIMIT_S: f64 = 60.0;
+
+/// Runs the seven tests under [`PERFORMANCE_RULE`].
 pub fn performance(doc: &VehicleDoc) -> Result<PerformanceReport> {
     doc.validate()?;
     if doc.architecture != ArchId::Conventional {
         return Ok(hybrid_performance(
             &Hybrid::from_doc(doc, false)?.for_full_load(),
             doc.architecture,
-        ));
+        )
+        .with_validity());
     }
     let veh = Conventional::from_doc(doc);
     let launch = launch(&veh);
@@ -62,7 +142,12 @@ pub fn performance(doc: &VehicleDoc) -> Result<PerformanceReport> {
         t_0_96_kph_s: launch.t96,
         t_80_129_kph_s: launch.t129 - launch.t80,
         gradeability_pct_at_88_kph: gradeability_pct(&veh, kph_to_mps(88.5)),
-    })
+        soc: None,
+        rule: PERFORMANCE_RULE,
+        sustained: None,
+        validity: Validity::ok(),
+    }
+    .with_validity())
 }
 
 /// Greatest steady wheel force at speed `v`, N: the best CVT ratio at full load, limited by
@@ -222,7 +307,7 @@ fn launch(veh: &Conventional) -> Launch {
     let (mut peak, mut t_peak) = (0.0, 0.0);
     let marks = [48.0, 96.0, 80.5, 128.7].map(kph_to_mps);
     let mut times = [f64::NAN; 4];
-    while s.t < 90.0 && times.iter().any(|t| t.is_nan()) {
+    while s.t < LAUNCH_LIMIT_S && times.iter().any(|t| t.is_nan()) {
         let v_before = s.v;
         wot_step(veh, &mut s, target);
         if s.accel > peak {
@@ -278,19 +363,12 @@ fn hybrid_force(
     (r.required_force_n - r.shortfall_n).max(0.0)
 }
 
-/// The seven tests for a hybrid, using its strategy's own candidates at full demand,
-/// quasi-statically (the best force the candidates deliver at each speed). Launch and passing
-/// start from `hybrid.control.performance_soc` (presets: the SOC floor, where the battery may not
-/// propel); top speed and gradeability are sustained figures, so the battery may not discharge
-/// beyond the accessories (the state is held at the SOC floor).
-fn hybrid_performance(h: &Hybrid, arch: ArchId) -> PerformanceReport {
+/// A hybrid's full-pedal launch from rest at `soc`, quasi-statically (the best force the
+/// strategy's candidates deliver at each speed).
+fn hybrid_launch(h: &Hybrid, soc: f64) -> Launch {
     let c = &h.base.chassis;
     let m_eq = c.equivalent_mass_kg();
     let tau = h.base.engine.torque_build_up_time_s;
-    let st = PowertrainState {
-        soc: h.performance_soc,
-        ..h.initial_state()
-    };
     let (mut v, mut t, mut a_prev) = (0.0_f64, 0.0_f64, 0.0_f64);
     let (mut peak, mut t_peak) = (0.0, 0.0);
     let marks = [48.0, 96.0, 80.5, 128.7].map(kph_to_mps);
@@ -303,11 +381,11 @@ fn hybrid_performance(h: &Hybrid, arch: ArchId) -> PerformanceReport {
         let mut s = PowertrainState {
             engine_speed: h.base.engine.idle_speed,
             engine_on: true,
-            soc: st.soc,
+            soc,
         };
         hybrid_force(h, &mut s, v.max(0.05), 0.0, frac, STEADY_DT_S)
     };
-    while t < 60.0 && times.iter().any(|x| x.is_nan()) {
+    while t < LAUNCH_LIMIT_S && times.iter().any(|x| x.is_nan()) {
         let f_power = if t < built_up {
             let frac = if tau > 0.0 {
                 1.0 - (-(t + HYBRID_DT_S) / tau).exp()
@@ -342,28 +420,63 @@ fn hybrid_performance(h: &Hybrid, arch: ArchId) -> PerformanceReport {
             }
         }
     }
-    let sustained = |v: f64, grade: f64| {
+    Launch {
+        peak_accel: peak,
+        time_to_peak: t_peak,
+        t48: times[0],
+        t96: times[1],
+        t80: times[2],
+        t129: times[3],
+    }
+}
+
+/// The seven tests for a hybrid under [`PERFORMANCE_RULE`]: launch and passing from
+/// `hybrid.control.performance_soc`, and again from the SOC floor for [`SustainedFigures`];
+/// top speed and gradeability sustained (the state is held at the SOC floor, so the battery may
+/// not discharge beyond the accessories).
+fn hybrid_performance(h: &Hybrid, arch: ArchId) -> PerformanceReport {
+    let c = &h.base.chassis;
+    let floor = h.strategy_soc_min();
+    let rated = hybrid_launch(h, h.performance_soc);
+    let sustained = (h.performance_soc > floor + 1e-9).then(|| {
+        let l = hybrid_launch(h, floor);
+        SustainedFigures {
+            soc: floor,
+            peak_accel_mps2: l.peak_accel,
+            t_0_48_kph_s: l.t48,
+            t_0_96_kph_s: l.t96,
+            t_80_129_kph_s: l.t129 - l.t80,
+        }
+    });
+    let sustained_force = |v: f64, grade: f64| {
         let mut s = PowertrainState {
             engine_speed: h.base.engine.peak_power_speed,
             engine_on: true,
-            soc: h.strategy_soc_min(),
+            soc: floor,
         };
         hybrid_force(h, &mut s, v, grade, 1.0, STEADY_DT_S).min(c.traction_limit_n(0.0, grade))
     };
-    let surplus = |v: f64| sustained(v, 0.0) - c.road_load(v, 0.0).total_n();
+    let surplus = |v: f64| sustained_force(v, 0.0) - c.road_load(v, 0.0).total_n();
     // Coarse scan down from 80 m/s, then bisect to 1 mm/s.
     let top = highest_crossing(surplus, 80.0, 5.0, 13);
     let v88 = kph_to_mps(88.5);
-    let grade = steepest_grade(|g| sustained(v88, g) >= c.road_load(v88, g).total_n(), 20);
+    let grade = steepest_grade(
+        |g| sustained_force(v88, g) >= c.road_load(v88, g).total_n(),
+        20,
+    );
     PerformanceReport {
         arch,
         top_speed_kph: mps_to_kph(top),
-        peak_accel_mps2: peak,
-        time_to_peak_accel_s: t_peak,
-        t_0_48_kph_s: times[0],
-        t_0_96_kph_s: times[1],
-        t_80_129_kph_s: times[3] - times[2],
+        peak_accel_mps2: rated.peak_accel,
+        time_to_peak_accel_s: rated.time_to_peak,
+        t_0_48_kph_s: rated.t48,
+        t_0_96_kph_s: rated.t96,
+        t_80_129_kph_s: rated.t129 - rated.t80,
         gradeability_pct_at_88_kph: 100.0 * grade,
+        soc: Some(h.performance_soc),
+        rule: PERFORMANCE_RULE,
+        sustained,
+        validity: Validity::ok(),
     }
 }
 
@@ -395,9 +508,11 @@ mod tests {
             let mut more = 0;
             for kph in [10.0, 30.0, 50.0, 70.0, 90.0, 110.0] {
                 let v = kph_to_mps(kph);
+                // At the SOC floor (the sustained state) the engine alone propels, so the
+                // engine-speed search is what sets the force.
                 let force = |h: &Hybrid| {
                     let mut st = PowertrainState {
-                        soc: h.performance_soc,
+                        soc: h.strategy_soc_min(),
                         ..h.initial_state()
                     };
                     hybrid_force(h, &mut st, v, 0.0, 1.0, STEADY_DT_S)

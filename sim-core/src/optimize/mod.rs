@@ -23,6 +23,7 @@ pub use pareto::{non_dominated, ParetoSearch};
 
 use crate::analysis::fuel_economy::{cycle_economy, URBAN_ADJUSTMENT};
 use crate::analysis::performance::{performance, PerformanceReport};
+use crate::analysis::validity::Validity;
 use crate::architectures::ArchId;
 use crate::cycles::Cycle;
 use crate::error::{Result, SimError};
@@ -133,11 +134,6 @@ pub struct SizingProblem {
     pub sim_method: Method,
     /// Largest number of Nelder-Mead iterations.
     pub refine_iterations: u64,
-    /// SOC at which the performance constraints are evaluated (`None`: the document's
-    /// `hybrid.control.performance_soc`). The default is the strategy's target SOC (0.60): a
-    /// motor can only change the acceleration if the battery may drive it. (Table 1's figures
-    /// are rated at the SOC floor, the sustained worst case.)
-    pub performance_soc: Option<f64>,
     /// Rescale the EVTs' MG1 with the traction machine (same torque and speed factors); no
     /// effect on single-machine hybrids. Default `true`: the paper's EVTs use one machine
     /// design twice.
@@ -171,7 +167,6 @@ impl SizingProblem {
             method: SearchMethod::GridRefine,
             sim_method: Method::Kinematic,
             refine_iterations: 25,
-            performance_soc: Some(h.control.soc_target),
             generator_follows_motor: true,
             pareto: ParetoSearch::default(),
             vehicle,
@@ -245,9 +240,6 @@ impl SizingProblem {
                 g.rated_torque_nm *= torque_factor;
                 g.rated_speed_rpm *= speed_factor;
             }
-        }
-        if let Some(soc) = self.performance_soc {
-            h.control.performance_soc = soc;
         }
         let new_kw = all_machines_power_kw(&doc);
         doc.mass_kg += self.mass_kg_per_kw * (new_kw - base_kw);
@@ -348,13 +340,19 @@ pub struct Evaluation {
     pub urban_mpg_charge_sustaining: f64,
     /// The objective's value, mpg.
     pub objective_mpg: f64,
-    /// All constraints met.
+    /// All constraints met and every result behind the figures valid.
     pub feasible: bool,
-    /// The constraints broken.
+    /// The constraints broken; an invalid result adds one named [`INVALID_RESULT`].
     pub violations: Vec<Violation>,
-    /// The performance figures.
+    /// The performance figures (under [`crate::analysis::performance::PERFORMANCE_RULE`]).
     pub performance: PerformanceReport,
+    /// Validity of the urban runs and the performance tests; an invalid design is infeasible.
+    pub validity: Validity,
 }
+
+/// The constraint name of an invalid result in [`Evaluation::violations`]: its value is the
+/// number of validity violations, its limit 0 (so it is always a full penalty).
+pub const INVALID_RESULT: &str = "valid_result";
 
 impl Evaluation {
     /// The design point.
@@ -422,6 +420,16 @@ pub fn evaluate(problem: &SizingProblem, d: DesignPoint) -> Result<Evaluation> {
         perf.peak_accel_mps2,
         c.peak_accel_mps2,
     );
+    let mut validity = Validity::ok();
+    validity.absorb(&urban.validity, "");
+    validity.absorb(&perf.validity, "performance");
+    if !validity.valid {
+        violations.push(Violation {
+            constraint: INVALID_RESULT.into(),
+            value: validity.violations.len() as f64,
+            limit: 0.0,
+        });
+    }
     let objective_mpg = match problem.objective {
         Objective::MeanSoc => urban.mpg,
         Objective::ChargeSustaining => urban.mpg_charge_sustaining,
@@ -443,6 +451,7 @@ pub fn evaluate(problem: &SizingProblem, d: DesignPoint) -> Result<Evaluation> {
         feasible: violations.is_empty(),
         violations,
         performance: perf,
+        validity,
     })
 }
 

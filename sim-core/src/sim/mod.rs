@@ -8,6 +8,7 @@ mod trace;
 pub use trace::Trace;
 
 use crate::analysis::energy_audit::EnergyAudit;
+use crate::analysis::validity::{check_finite, check_run, RunEvidence, SocExtremes, Validity};
 use crate::architectures::conventional::StepResult;
 use crate::architectures::ArchId;
 use crate::architectures::Powertrain;
@@ -122,6 +123,8 @@ pub struct RunSummary {
     pub phases: Vec<PhaseSummary>,
     /// Where the energy went.
     pub energy_audit: EnergyAudit,
+    /// Whether the run can be trusted, and why not ([`crate::analysis::validity`]).
+    pub validity: Validity,
 }
 
 /// A run: its summary and, if asked for, its trace.
@@ -162,10 +165,20 @@ pub fn simulate(doc: &VehicleDoc, cycle: &Cycle, opts: &SimOptions) -> Result<Ru
     let highway = opts.highway_weights.unwrap_or(cycle.id == "hwfet");
     let vehicle = Powertrain::from_doc(doc, highway)?;
     let cold = opts.cold_start.unwrap_or(cycle.id == "ftp75");
-    let mut rec = Recorder::new(cycle, opts.record_trace);
+    let soc_window = doc
+        .hybrid
+        .as_ref()
+        .map(|h| (h.control.soc_min, h.control.soc_max));
+    let mut rec = Recorder::new(cycle, opts.record_trace, soc_window);
     let state0 = vehicle.initial_state();
     rec.soc_start = state0.soc;
     rec.soc_end = state0.soc;
+    rec.soc_extremes = SocExtremes {
+        min: state0.soc,
+        min_at_s: 0.0,
+        max: state0.soc,
+        max_at_s: 0.0,
+    };
     match opts.method {
         Method::Kinematic => kinematic::run(&vehicle, cycle, cold, &mut rec),
         Method::Dynamic => dynamic::run(&vehicle, cycle, cold, &mut rec),
@@ -191,10 +204,18 @@ pub(crate) struct Recorder {
     phase_bounds: Vec<(String, f64, f64)>,
     phase_acc: Vec<(f64, f64)>,
     trace: Option<Trace>,
+    /// Achieved speed at each cycle sample, m/s (sample 0 is the schedule's).
+    achieved_mps: Vec<f64>,
+    /// Stretches with an unmet traction demand (start, length), s.
+    unmet_stretches: Vec<(f64, f64)>,
+    /// The stretch being recorded.
+    unmet_open: Option<(f64, f64)>,
+    soc_extremes: SocExtremes,
+    soc_window: Option<(f64, f64)>,
 }
 
 impl Recorder {
-    fn new(cycle: &Cycle, record: bool) -> Recorder {
+    fn new(cycle: &Cycle, record: bool, soc_window: Option<(f64, f64)>) -> Recorder {
         let t0 = cycle.time_s[0];
         let phase_bounds = cycle
             .phases
@@ -228,6 +249,20 @@ impl Recorder {
             } else {
                 None
             },
+            achieved_mps: {
+                let mut v = Vec::with_capacity(cycle.len());
+                v.push(cycle.speed_mps[0]);
+                v
+            },
+            unmet_stretches: Vec::new(),
+            unmet_open: None,
+            soc_extremes: SocExtremes {
+                min: 0.0,
+                min_at_s: 0.0,
+                max: 0.0,
+                max_at_s: 0.0,
+            },
+            soc_window,
         }
     }
 
@@ -267,12 +302,27 @@ impl Recorder {
             self.starts += 1;
         }
         self.soc_end = r.soc;
+        let t_end = t_mid + 0.5 * dt;
+        let x = &mut self.soc_extremes;
+        // `!(a >= b)` rather than `a < b`, so that a NaN SOC is caught as an extreme.
+        if !(r.soc >= x.min) {
+            x.min = r.soc;
+            x.min_at_s = t_end;
+        }
+        if !(r.soc <= x.max) {
+            x.max = r.soc;
+            x.max_at_s = t_end;
+        }
         let fuel = r.fuel_rate_g_per_s * dt;
         self.fuel_g += fuel;
         self.cold_g += r.cold_extra_g_per_s * dt;
         self.distance_m += distance_m;
         if r.shortfall_n > 1.0 {
             self.unmet_s += dt;
+            let s = self.unmet_open.get_or_insert((t_mid - 0.5 * dt, 0.0));
+            s.1 += dt;
+        } else if let Some(s) = self.unmet_open.take() {
+            self.unmet_stretches.push(s);
         }
         if r.fuel_cut {
             self.cut_s += dt;
@@ -288,18 +338,56 @@ impl Recorder {
         }
     }
 
-    /// Records the speed error at a cycle sample.
+    /// Records the speed error (achieved − scheduled) at the next cycle sample (1, 2, ...).
     #[inline]
     pub(crate) fn speed_error(&mut self, err_mps: f64) {
+        self.achieved_mps.push(err_mps);
         let e = err_mps.abs() * 3.6;
         self.err_max = self.err_max.max(e);
         self.err_sq += e * e;
         self.err_n += 1;
     }
 
-    fn finish(self, arch: ArchId, cycle: &Cycle, method: Method) -> RunResult {
+    fn finish(mut self, arch: ArchId, cycle: &Cycle, method: Method) -> RunResult {
         let fuel_l = gasoline_litres(self.fuel_g);
         let mpg_u = mpg(self.distance_m, fuel_l);
+        if let Some(s) = self.unmet_open.take() {
+            self.unmet_stretches.push(s);
+        }
+        // `achieved_mps` holds the errors from sample 1 on: add the schedule back.
+        for (k, a) in self.achieved_mps.iter_mut().enumerate().skip(1) {
+            if let Some(v) = cycle.speed_mps.get(k) {
+                *a += v;
+            }
+        }
+        let t0 = cycle.time_s[0];
+        let times: Vec<f64> = cycle.time_s.iter().map(|t| t - t0).collect();
+        let audit = EnergyAudit::from_joules(self.audit_j);
+        let mut validity = check_run(&RunEvidence {
+            time_s: &times,
+            target_mps: &cycle.speed_mps,
+            achieved_mps: &self.achieved_mps,
+            unmet_stretches: &self.unmet_stretches,
+            soc_extremes: self.soc_window.map(|_| self.soc_extremes),
+            // A run may start outside the window (the paper's 0.69 load case is above its 0.68
+            // ceiling): it may then not move further out, and the window is widened to the start.
+            soc_window: self
+                .soc_window
+                .map(|(lo, hi)| (lo.min(self.soc_start), hi.max(self.soc_start))),
+            audit_residual_pct: audit.residual_pct,
+        });
+        check_finite(
+            &mut validity,
+            &[
+                ("fuel_g", self.fuel_g),
+                ("distance_km", self.distance_m),
+                ("mpg_unadjusted", mpg_u),
+                ("soc_end", self.soc_end),
+                ("battery_net_kj", self.audit_j.battery_kj),
+                ("fuel_kj", self.audit_j.fuel_kj),
+                ("trace_error_max_kph", self.err_max),
+            ],
+        );
         RunResult {
             summary: RunSummary {
                 arch,
@@ -339,7 +427,8 @@ impl Recorder {
                         distance_km: d / 1000.0,
                     })
                     .collect(),
-                energy_audit: EnergyAudit::from_joules(self.audit_j),
+                energy_audit: audit,
+                validity,
             },
             trace: self.trace,
         }

@@ -127,7 +127,7 @@ pub struct Pinned {
 }
 
 /// The figures compared between the pinned and the current design.
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
+#[derive(Debug, Clone, PartialEq, Default)]
 pub struct Snapshot {
     /// EPA figures, once computed.
     pub economy: Option<Economy>,
@@ -223,8 +223,8 @@ pub fn pin_lines(pinned: &Snapshot, current: &Snapshot) -> Vec<PinLine> {
     );
     line(
         "0–96 km/h, s",
-        pinned.performance.map(|p| p.t_0_96_kph_s),
-        current.performance.map(|p| p.t_0_96_kph_s),
+        pinned.performance.as_ref().map(|p| p.t_0_96_kph_s),
+        current.performance.as_ref().map(|p| p.t_0_96_kph_s),
         2,
         false,
     );
