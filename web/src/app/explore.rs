@@ -5,7 +5,8 @@ use crate::browser;
 use crate::view_model::compare::{label_of, pin_lines, Pinned, Snapshot};
 use crate::view_model::diagram::{flows_at, lever_svg, levers, powertrain};
 use crate::view_model::figures::{
-    economy_rows, highway_economy, performance_rows, run_view, urban_economy, Economy, RunView,
+    economy_rows, highway_economy, performance_rows, performance_rule, run_view, urban_economy,
+    Economy, RunView,
 };
 use crate::view_model::params::{Group, Param};
 use crate::view_model::plots::{
@@ -81,10 +82,11 @@ fn explore(config: &Config, doc: VehicleDoc, run: RunResult, cycle_name: &str) -
             )
         })
     });
+    let view = run_view(cycle_name, &run.summary, hybrid.is_some(), units);
     Explored {
         busiest: busiest_index(&trace),
-        view: run_view(cycle_name, &run.summary, hybrid.is_some(), units),
-        speed: speed_plot(&trace, units),
+        speed: speed_plot(&trace, units, &view.missed),
+        view,
         power: power_plot(&trace, config.arch),
         engine: engine_map(&doc, &trace),
         energy: Arc::new(energy_bar(&run.summary.energy_audit)),
@@ -554,8 +556,12 @@ fn EconomyCard(
                     None => view! { <p class="muted">"Computing the EPA urban and highway tests…"</p> }.into_any(),
                     Some(e) => {
                         let rows = economy_rows(arch.get(), &e);
+                        let invalid = (!e.violations.is_empty()).then(|| {
+                            invalid_box("economy", "These EPA figures are not valid results", e.violations.clone())
+                        });
                         view! {
-                            <div class="kpis">
+                            {invalid}
+                            <div class="kpis" class:invalid-figures=!e.violations.is_empty()>
                                 {rows
                                     .iter()
                                     .map(|r| {
@@ -626,6 +632,18 @@ fn EconomyCard(
     }
 }
 
+/// The warning shown above figures that are not valid results, with every reason.
+fn invalid_box(key: &'static str, title: &'static str, lines: Vec<String>) -> impl IntoView {
+    view! {
+        <div class="invalid-box" role="alert" data-testid=format!("invalid-{key}")>
+            <strong>"⚠ " {title}</strong>
+            <ul>
+                {lines.into_iter().map(|l| view! { <li>{l}</li> }).collect_view()}
+            </ul>
+        </div>
+    }
+}
+
 /// The seven performance figures against the paper's constraints.
 #[component]
 fn Performance(perf: RwSignal<Option<PerformanceReport>>, units: Memo<Units>) -> impl IntoView {
@@ -637,16 +655,28 @@ fn Performance(perf: RwSignal<Option<PerformanceReport>>, units: Memo<Units>) ->
                 {move || match perf.get() {
                     None => view! { <p class="muted">"Running the full-pedal tests…"</p> }.into_any(),
                     Some(p) => view! {
+                        {(!p.validity.valid).then(|| invalid_box("performance", "These performance figures are not valid results", p.validity.lines()))}
+                        <p class="muted small" data-testid="perf-rule">{performance_rule(&p)}</p>
                         <table class="table">
+                            <thead>
+                                <tr>
+                                    <th scope="col">"Test"</th>
+                                    <th scope="col" class="num">"Rated"</th>
+                                    <th scope="col" class="num">{p.sustained.map(|_| "Sustained")}</th>
+                                    <th scope="col">"Paper's constraint"</th>
+                                </tr>
+                            </thead>
                             <tbody>
                                 {performance_rows(&p, units.get())
                                     .into_iter()
                                     .map(|r| {
                                         let met = r.met;
+                                        let sustained = r.sustained.clone().map(|v| format!("{v} {}", r.unit));
                                         view! {
                                             <tr data-testid=format!("perf-{}", r.key) title=r.explanation>
                                                 <th scope="row">{r.label}</th>
                                                 <td class="num strong">{r.value} " " {r.unit}</td>
+                                                <td class="num muted" data-testid=format!("perf-{}-sustained", r.key)>{sustained}</td>
                                                 <td class="limit">
                                                     {r.constraint.map(|c| view! {
                                                         <span
@@ -687,6 +717,7 @@ fn RunSummaryCard(
             {move || out.get().map(|o| {
                 let name = o.view.cycle_name.clone();
                 let items = o.view.items.clone();
+                let violations = o.view.violations.clone();
                 let csv_o = o.clone();
                 let json_o = o.clone();
                 view! {
@@ -715,6 +746,7 @@ fn RunSummaryCard(
                             </button>
                         </div>
                     </div>
+                    {(!violations.is_empty()).then(|| invalid_box("run", "This run is not a valid result: the figures do not describe the cycle as specified", violations))}
                     <dl class="facts">
                         {items
                             .into_iter()

@@ -11,7 +11,7 @@ use sim_core::sim::Method;
 use sim_core::ArchId;
 
 /// The computed figures of one architecture's preset.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct ArchFigures {
     /// Architecture.
     pub arch: ArchId,
@@ -59,13 +59,13 @@ pub struct TableRow {
 
 /// The table from whatever has been computed so far (`computed[k]` for `ArchId::ALL[k]`).
 pub fn table(computed: &[Option<ArchFigures>]) -> Vec<TableRow> {
-    let base = computed.first().copied().flatten();
+    let base = computed.first().and_then(Option::as_ref);
     ArchId::ALL
         .iter()
         .enumerate()
         .map(|(k, &arch)| {
             let paper = paper_table_1(arch);
-            let got = computed.get(k).copied().flatten();
+            let got = computed.get(k).and_then(Option::as_ref);
             let mpg_cell = |pick: fn(&Economy) -> f64, p: f64, base_p: f64| {
                 let value = got.map(|g| pick(&g.economy));
                 Cell {
@@ -252,7 +252,7 @@ mod tests {
 
     #[test]
     fn table_fills_in_progressively_with_the_papers_values_beside() {
-        let empty = table(&[None; 6]);
+        let empty = table(&[const { None }; 6]);
         assert_eq!(empty.len(), 6);
         assert!(empty.iter().all(|r| r.cells[0].value.is_none()));
         assert_eq!(empty[3].cells[0].paper, "32.7 (+47 %)");

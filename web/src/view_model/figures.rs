@@ -6,7 +6,7 @@ use sim_core::analysis::compare::paper_table_1;
 use sim_core::analysis::fuel_economy::{
     composite_mpg, cycle_economy, CycleEconomy, HIGHWAY_ADJUSTMENT, URBAN_ADJUSTMENT,
 };
-use sim_core::analysis::PerformanceReport;
+use sim_core::analysis::{PerformanceReport, ViolationKind};
 use sim_core::sim::{Method, RunSummary};
 use sim_core::units::mpg_to_l_per_100km;
 use sim_core::{ArchId, Cycle, VehicleDoc};
@@ -25,7 +25,7 @@ pub fn highway_economy(doc: &VehicleDoc, method: Method) -> Result<CycleEconomy,
 }
 
 /// The numbers behind the fuel-economy table (kept for pinning and exports).
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct Economy {
     /// Urban label mpg (mean over the SOC cases for hybrids).
     pub urban_mpg: f64,
@@ -39,6 +39,8 @@ pub struct Economy {
     pub highway_mpg_unadjusted: f64,
     /// Composite label mpg.
     pub composite_mpg: f64,
+    /// Why the figures are not valid, one line each (empty when valid).
+    pub violations: Vec<String>,
 }
 
 impl Economy {
@@ -51,6 +53,12 @@ impl Economy {
             highway_mpg: highway.mpg,
             highway_mpg_unadjusted: highway.mpg_unadjusted,
             composite_mpg: composite_mpg(urban.mpg, highway.mpg),
+            violations: urban
+                .validity
+                .lines()
+                .into_iter()
+                .chain(highway.validity.lines())
+                .collect(),
         }
     }
 }
@@ -145,6 +153,8 @@ pub struct PerfRow {
     pub met: Option<bool>,
     /// What the figure means.
     pub explanation: &'static str,
+    /// The sustained figure (launch from the SOC floor) where it differs, formatted.
+    pub sustained: Option<String>,
 }
 
 /// The paper's constraints: 0-96 ≤ 9.9 s, 80-129 ≤ 10.4 s, top ≥ 178 km/h, peak ≥ 3.5 m/s².
@@ -173,12 +183,13 @@ pub fn performance_rows(p: &PerformanceReport, units: Units) -> Vec<PerfRow> {
         met: limit.as_ref().map(|(l, _)| constraint_met(value, *l)),
         constraint: limit.map(|(_, text)| text),
         explanation,
+        sustained: None,
     };
     let (l48, l96, l80, l129) = match units {
         Units::Metric => ("0–48 km/h", "0–96 km/h", "80", "129 km/h"),
         Units::Us => ("0–30 mph", "0–60 mph", "50", "80 mph"),
     };
-    vec![
+    let mut rows = vec![
         row(
             "t-0-96",
             l96.to_string(),
@@ -252,7 +263,39 @@ pub fn performance_rows(p: &PerformanceReport, units: Units) -> Vec<PerfRow> {
             None,
             "Steepest hill held at steady highway speed.",
         ),
-    ]
+    ];
+    if let Some(s) = &p.sustained {
+        for r in &mut rows {
+            let (value, decimals) = match r.key {
+                "t-0-96" => (s.t_0_96_kph_s, 2),
+                "t-80-129" => (s.t_80_129_kph_s, 2),
+                "peak-accel" => (s.peak_accel_mps2, 2),
+                "t-0-48" => (s.t_0_48_kph_s, 2),
+                _ => continue,
+            };
+            r.sustained = Some(fixed(value, decimals));
+        }
+    }
+    rows
+}
+
+/// The performance rule in words, for the card's caption.
+pub fn performance_rule(p: &PerformanceReport) -> String {
+    match (p.soc, &p.sustained) {
+        (Some(soc), Some(s)) => format!(
+            "Rated: launch and passing with the battery assisting from SOC {}; sustained: the \
+             same from the SOC floor {} (the battery may not propel). Top speed and gradeability \
+             are sustained figures.",
+            fixed(soc, 2),
+            fixed(s.soc, 2)
+        ),
+        (Some(soc), None) => format!(
+            "Launch and passing from SOC {}, the SOC floor (the battery may not propel); top speed \
+             and gradeability sustained.",
+            fixed(soc, 2)
+        ),
+        _ => "Full pedal, engine alone.".into(),
+    }
 }
 
 /// The summary of the single run on the chosen cycle.
@@ -262,6 +305,10 @@ pub struct RunView {
     pub cycle_name: String,
     /// (label, value with unit, `data-testid` key).
     pub items: Vec<(&'static str, String, &'static str)>,
+    /// Why the run is not valid, one line each (empty when valid).
+    pub violations: Vec<String>,
+    /// Where the trace was missed or the demand unmet: (start, length), s since the start.
+    pub missed: Vec<(f64, f64)>,
 }
 
 /// Formats a run summary.
@@ -325,6 +372,19 @@ pub fn run_view(cycle_name: &str, s: &RunSummary, hybrid: bool, units: Units) ->
     RunView {
         cycle_name: cycle_name.to_string(),
         items,
+        violations: s.validity.lines(),
+        missed: s
+            .validity
+            .violations
+            .iter()
+            .filter(|v| {
+                matches!(
+                    v.kind,
+                    ViolationKind::TraceMissed | ViolationKind::DemandUnmet
+                )
+            })
+            .filter_map(|v| Some((v.at_s?, v.duration_s?)))
+            .collect(),
     }
 }
 

@@ -32,6 +32,8 @@ pub mod colors {
     pub const TARGET: &str = "#98a6b5";
     /// Achieved speed.
     pub const ACHIEVED: &str = "#0f6e5a";
+    /// Where the trace was missed (validity violations).
+    pub const MISSED: &str = "#e03131";
 }
 
 /// Width of every time plot's view box.
@@ -157,8 +159,9 @@ fn time_chart(id: &str, title: &str, time_s: &[f64], y: (f64, f64), y_label: &st
     )
 }
 
-/// Target and achieved speed against time.
-pub fn speed_plot(trace: &Trace, units: Units) -> TimePlot {
+/// Target and achieved speed against time; `missed` stretches (start, length in s) where the
+/// trace left the EPA tolerance or the demand was unmet are shaded red.
+pub fn speed_plot(trace: &Trace, units: Units, missed: &[(f64, f64)]) -> TimePlot {
     let conv = |v: &Vec<f64>| v.iter().map(|&x| units.speed(x)).collect::<Vec<f64>>();
     let target = conv(&trace.target_speed_kph);
     let achieved = conv(&trace.speed_kph);
@@ -172,10 +175,16 @@ pub fn speed_plot(trace: &Trace, units: Units) -> TimePlot {
         (0.0, hi),
         &format!("Speed ({su})"),
     );
+    for &(at, len) in missed {
+        c.band_x(at, at + len, colors::MISSED, 0.22);
+    }
     c.line(&trace.time_s, &target, colors::TARGET, 2.5, Some("5 3"));
     c.line(&trace.time_s, &achieved, colors::ACHIEVED, 1.6, None);
     c.legend("target", colors::TARGET, Swatch::Line { dashed: true });
     c.legend("achieved", colors::ACHIEVED, Swatch::Line { dashed: false });
+    if !missed.is_empty() {
+        c.legend("trace missed", colors::MISSED, Swatch::Fill);
+    }
     TimePlot {
         name: "speed",
         svg: c.finish(),
@@ -899,7 +908,7 @@ mod tests {
         let (_, r) = run(ArchId::OneModeEvt, "udds");
         let tr = r.trace.as_ref().expect("trace");
         let plots = [
-            speed_plot(tr, Units::Metric),
+            speed_plot(tr, Units::Metric, &[]),
             soc_plot(tr, (0.52, 0.68)),
             power_plot(tr, ArchId::OneModeEvt),
         ];

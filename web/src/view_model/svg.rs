@@ -393,6 +393,19 @@ impl Chart {
         );
     }
 
+    /// A vertical band between two x values (e.g. a stretch of time), under the data.
+    pub fn band_x(&mut self, x0: f64, x1: f64, color: &str, opacity: f64) {
+        let (a, b) = (self.x.map(x0), self.x.map(x1));
+        let _ = write!(
+            self.under,
+            "<rect x=\"{}\" y=\"{}\" width=\"{}\" height=\"{}\" fill=\"{color}\" fill-opacity=\"{opacity}\"/>",
+            n1(a.min(b)),
+            n1(self.area.y),
+            n1((a - b).abs().max(1.0)),
+            n1(self.area.h)
+        );
+    }
+
     /// A horizontal reference line at a data value.
     pub fn hline(&mut self, y: f64, color: &str, width: f64, dash: Option<&str>) {
         let py = n1(self.y.map(y));
