@@ -3,7 +3,9 @@
 //! the 55/45 harmonic mean of the adjusted values (eq. 1). US gallons of gasoline, with the
 //! density and heating value in [`crate::fuel`].
 
-use crate::analysis::validity::{check_finite, RunViolation, Validity, ViolationKind};
+use crate::analysis::validity::{
+    check_finite, RunViolation, Validity, ViolationKind, MEAN_NET_BATTERY_TOLERANCE_PCT,
+};
 use crate::architectures::ArchId;
 use crate::cycles::Cycle;
 use crate::error::{Result, SimError};
@@ -239,6 +241,31 @@ pub fn cycle_economy(
     let run = runs.swap_remove(mid);
     let cold_pct = 100.0 * (run_mpg(&run, true) / run_mpg(&run, false) - 1.0);
     let mpg = mean_u * factor;
+    if soc_runs.len() >= 2 {
+        let net: f64 = runs.iter().map(|r| r.energy_audit.battery_kj).sum::<f64>() / n;
+        let fuel: f64 = runs.iter().map(|r| r.energy_audit.fuel_kj).sum::<f64>() / n;
+        let pct = if fuel > 0.0 {
+            100.0 * net / fuel
+        } else {
+            f64::INFINITY
+        };
+        if !(pct.abs() <= MEAN_NET_BATTERY_TOLERANCE_PCT) {
+            validity.push(RunViolation {
+                kind: ViolationKind::NotChargeSustaining,
+                context: cycle.id.clone(),
+                at_s: None,
+                duration_s: None,
+                value: pct,
+                limit: MEAN_NET_BATTERY_TOLERANCE_PCT,
+                unit: "%",
+                message: format!(
+                    "the initial-SOC runs drew on average {pct:.1} % of their fuel energy from the \
+                     battery (allowed ±{MEAN_NET_BATTERY_TOLERANCE_PCT} %): their mean is not a \
+                     charge-sustaining fuel economy (see mpg_charge_sustaining)"
+                ),
+            });
+        }
+    }
     let mut figures = Validity::ok();
     check_finite(
         &mut figures,

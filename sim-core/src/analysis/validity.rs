@@ -27,6 +27,12 @@ pub const TRACE_TOLERANCE_TIME_S: f64 = 1.0;
 pub const EXCURSION_ALLOWANCE_S: f64 = 2.0;
 /// Largest accepted energy-audit residual, % of the sources.
 pub const AUDIT_TOLERANCE_PCT: f64 = 0.5;
+/// Largest mean net battery energy of the initial-SOC runs behind a mean-SOC fuel economy, % of
+/// their fuel energy. SAE J1711 accepts a single charge-sustaining test uncorrected within 1 %;
+/// the paper's three starts (0.52, 0.60, 0.69) straddle the window on purpose, so their mean is
+/// allowed five times that (the presets reach 1.5 %). Beyond it the battery, not the fuel, drives
+/// the cycle (a 333 A·h pack gave a "601 mpg" headline against 40 mpg charge-sustaining).
+pub const MEAN_NET_BATTERY_TOLERANCE_PCT: f64 = 5.0;
 /// Numerical slack on the SOC window (SOC is a fraction; 1e-6 is far below one step's change).
 pub const SOC_WINDOW_SLACK: f64 = 1e-6;
 /// At most this many violations of one kind are listed; the last one listed says how many more.
@@ -52,6 +58,8 @@ pub enum ViolationKind {
     TestIncomplete,
     /// The charge-sustaining correction extrapolates beyond its runs.
     CorrectionExtrapolated,
+    /// The initial-SOC runs behind a mean-SOC fuel economy are far from charge-sustaining.
+    NotChargeSustaining,
 }
 
 impl ViolationKind {
@@ -66,6 +74,7 @@ impl ViolationKind {
             ViolationKind::NotFinite => "not_finite",
             ViolationKind::TestIncomplete => "test_incomplete",
             ViolationKind::CorrectionExtrapolated => "correction_extrapolated",
+            ViolationKind::NotChargeSustaining => "not_charge_sustaining",
         }
     }
 }
