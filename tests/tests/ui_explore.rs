@@ -587,6 +587,35 @@ async fn scenario(c: &Client, server: &Server, timings: &mut Vec<String>) -> Ste
         ));
     }
 
+    // One performance rule: Explore's 0-96 km/h for the loaded optimum is the job's, every digit.
+    let job_t96 = view["result"]["optimum"]["performance"]["t_0_96_kph_s"]
+        .as_f64()
+        .ok_or_else(|| format!("no optimum 0-96 km/h in {}", answer.body))?;
+    // The figures of the loaded design may land after its mpg: wait for the value to equal the
+    // job's; on a timeout, report what the page shows.
+    let same = wait_for(
+        c,
+        "Explore's 0-96 km/h of the loaded optimum to equal the job's",
+        Duration::from_secs(60),
+        "const e = document.querySelector('[data-testid=perf-t-0-96-value]'); \
+         return e && Number(e.dataset.value) === arguments[0] || null",
+        json!(job_t96),
+    )
+    .await;
+    if let Err(e) = same {
+        let shown = c
+            .execute(
+                "const e = document.querySelector('[data-testid=perf-t-0-96-value]'); \
+                 return e && e.dataset.value",
+                vec![],
+            )
+            .await
+            .map_err(|e| e.to_string())?;
+        return Err(format!(
+            "{e}: Explore rates the loaded optimum at {shown} s 0-96 km/h, the job at {job_t96} s"
+        ));
+    }
+
     // A big job can be cancelled from the page.
     click(c, "tab-size").await?;
     set_value(c, "size-grid-torque", "20").await?;

@@ -675,7 +675,7 @@ fn Performance(perf: RwSignal<Option<PerformanceReport>>, units: Memo<Units>) ->
                                         view! {
                                             <tr data-testid=format!("perf-{}", r.key) title=r.explanation>
                                                 <th scope="row">{r.label}</th>
-                                                <td class="num strong">{r.value} " " {r.unit}</td>
+                                                <td class="num strong" data-testid=format!("perf-{}-value", r.key) data-value=r.value_exact.clone()>{r.value} " " {r.unit}</td>
                                                 <td class="num muted" data-testid=format!("perf-{}-sustained", r.key)>{sustained}</td>
                                                 <td class="limit">
                                                     {r.constraint.map(|c| view! {

@@ -145,6 +145,8 @@ pub struct PerfRow {
     pub label: String,
     /// Value with its decimals.
     pub value: String,
+    /// The same, every digit (what the server's JSON carries).
+    pub value_exact: String,
     /// Unit.
     pub unit: &'static str,
     /// The constraint in words (`≤ 9.9 s`), if the paper has one.
@@ -179,6 +181,7 @@ pub fn performance_rows(p: &PerformanceReport, units: Units) -> Vec<PerfRow> {
         key,
         label,
         value: fixed(value, decimals),
+        value_exact: exact(value),
         unit,
         met: limit.as_ref().map(|(l, _)| constraint_met(value, *l)),
         constraint: limit.map(|(_, text)| text),
