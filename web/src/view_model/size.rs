@@ -525,6 +525,70 @@ pub struct Eval {
     /// Performance.
     #[serde(default)]
     pub performance: Perf,
+    /// The constraints broken (`valid_result` for an invalid result).
+    #[serde(default)]
+    pub violations: Vec<EvalViolation>,
+    /// Whether the runs behind the figures are valid, and why not.
+    #[serde(default)]
+    pub validity: EvalValidity,
+}
+
+/// A constraint an evaluated design breaks.
+#[derive(Debug, Clone, PartialEq, Default, Deserialize)]
+pub struct EvalViolation {
+    /// The constraint's name (a performance field, or `valid_result`).
+    #[serde(default)]
+    pub constraint: String,
+}
+
+/// The validity of an evaluated design (sim-core's `Validity`, the part the page shows).
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+pub struct EvalValidity {
+    /// No violation.
+    #[serde(default = "yes")]
+    pub valid: bool,
+    /// The reasons.
+    #[serde(default)]
+    pub violations: Vec<EvalReason>,
+}
+
+impl Default for EvalValidity {
+    fn default() -> Self {
+        EvalValidity {
+            valid: true,
+            violations: Vec::new(),
+        }
+    }
+}
+
+fn yes() -> bool {
+    true
+}
+
+/// One reason a design's result is not valid.
+#[derive(Debug, Clone, PartialEq, Default, Deserialize)]
+pub struct EvalReason {
+    /// The sentence for a person.
+    #[serde(default)]
+    pub message: String,
+}
+
+/// Why a design is infeasible or invalid, in words (empty when it is neither).
+fn verdict(e: &Eval) -> String {
+    if !e.validity.valid {
+        let first = e
+            .validity
+            .violations
+            .first()
+            .map(|r| r.message.as_str())
+            .unwrap_or("");
+        return format!(" — not a valid result: {first}");
+    }
+    if e.feasible {
+        return String::new();
+    }
+    let broken: Vec<&str> = e.violations.iter().map(|v| v.constraint.as_str()).collect();
+    format!(" — fails {}", broken.join(", "))
 }
 
 /// A bound.
@@ -1227,9 +1291,9 @@ pub fn summary(report: &Report) -> Vec<(String, String)> {
                 "{} mpg{}",
                 fixed(o.urban_mpg, 2),
                 if o.feasible {
-                    ""
+                    String::new()
                 } else {
-                    " (no feasible design)"
+                    format!(" (no feasible design{})", verdict(o))
                 }
             ),
         ),
@@ -1251,9 +1315,10 @@ pub fn summary(report: &Report) -> Vec<(String, String)> {
         v.push((
             "Baseline machine".into(),
             format!(
-                "{}: {} mpg",
+                "{}: {} mpg{}",
                 rating(b.rated_torque_nm, b.rated_speed_rpm),
-                fixed(b.urban_mpg, 2)
+                fixed(b.urban_mpg, 2),
+                verdict(b)
             ),
         ));
     }
