@@ -63,6 +63,9 @@ pub struct StepResult {
     pub required_force_n: f64,
     /// Tractive force the powertrain could not deliver (0 when the demand was met), N.
     pub shortfall_n: f64,
+    /// Accessory power that could not be supplied (a hybrid whose battery is at its floor and
+    /// whose engine cannot charge it, say), W; 0 when the accessories were fed.
+    pub accessory_shortfall_w: f64,
     /// Engine speed, rad/s.
     pub engine_speed: f64,
     /// Engine brake torque (including the inertia share), N·m.
@@ -134,7 +137,7 @@ pub struct StepEnergy {
     pub machine_loss: f64,
     /// Battery I²R loss.
     pub battery_loss: f64,
-    /// Traction work demanded but not delivered.
+    /// Traction work demanded but not delivered, and accessory energy not supplied.
     pub unmet: f64,
 }
 

@@ -39,6 +39,17 @@ pub const CRANKING_TIME_S: f64 = 0.3;
 /// engine costs about 1-2 s of idling (Argonne National Laboratory idle-stop measurements; the
 /// often-quoted 10 s rule includes starter wear), 2 s taken.
 pub const START_FUEL_IDLE_SECONDS: f64 = 2.0;
+/// Steps at least this long are steady-state evaluations (the performance tests use 10⁶ s), where
+/// an end-of-step SOC means nothing: the SOC window is then applied at the start of the step.
+pub const QUASI_STATIC_DT_S: f64 = 1000.0;
+/// Price of a watt of accessory load left unfed in the load-shedding search, in watts of loss:
+/// shedding is the last resort, so it outweighs any loss a candidate can have.
+const SHED_PENALTY: f64 = 100.0;
+/// Engine starts' worth of energy the battery keeps above its floor while the engine is stopped.
+pub const START_RESERVE_STARTS: f64 = 2.0;
+/// Seconds of accessory load the battery keeps above its floor while the engine is stopped (the
+/// step that starts the engine feeds them too).
+pub const START_RESERVE_ACCESSORY_S: f64 = 2.0;
 /// Number of engine power levels enumerated along the best-efficiency line.
 const ENGINE_LEVELS: usize = 10;
 /// Regeneration shares tried when braking.
@@ -51,8 +62,21 @@ const EVT_ENGINE_SPEEDS_RPM: [f64; 6] = [1000.0, 1400.0, 2000.0, 2800.0, 3900.0,
 /// two-mode 0-96 km/h: 16.57 / 10.08 s with the strategy's 6 speeds alone, 15.65 / 9.84 s with
 /// 12, 15.33 / 9.72 s with 24, 15.15 / 9.66 s with 64; the six plus 24 (shipped): 15.31 / 9.72 s.
 const FULL_LOAD_EVT_SPEEDS: usize = 24;
+/// Bisection steps of the traction search: the largest deliverable share of a demand to 1/4096.
+const TRACTION_BISECTIONS: usize = 12;
 /// Machine torque splits tried for the mild hybrids, as fractions of the envelope.
 const SPLITS: [f64; 9] = [-1.0, -0.6, -0.3, -0.1, 0.0, 0.1, 0.3, 0.6, 1.0];
+/// Rate at which the traction search moves the engine towards its peak-power speed, rad/s²
+/// (2865 rpm/s: a CVT kickdown takes the engine from cruise to rated speed in about 1-1.5 s;
+/// the inertia torque is then 51 N·m of the 2.2 L engine's 198). A search that took the most
+/// force of each 0.1 s step alone would hold the engine at its present speed (moving it costs
+/// inertia power) and never reach full power.
+pub const TRACTION_ENGINE_RAMP_RAD_PER_S2: f64 = 300.0;
+/// Generating shares of the machine envelope tried by the charge-at-rest candidates (engine
+/// running, wheels decoupled or held by the brakes) that keep the battery at its floor.
+const CHARGE_SHARES: [f64; 4] = [0.1, 0.3, 0.6, 1.0];
+/// Engine speeds of the charge-at-rest candidates, as multiples of idle.
+const CHARGE_SPEEDS_OVER_IDLE: [f64; 3] = [1.0, 1.6, 2.4];
 
 /// How the machines connect to the driveline.
 #[derive(Debug, Clone)]
@@ -127,6 +151,9 @@ pub struct Hybrid {
     pub strategy: Strategy,
     /// Electrical energy of one engine start, J.
     pub start_energy_j: f64,
+    /// SOC kept above the floor while the engine is stopped: [`START_RESERVE_STARTS`] starts'
+    /// energy and [`START_RESERVE_ACCESSORY_S`] of accessory load at the nominal voltage.
+    pub start_reserve_soc: f64,
     /// Fuel of one engine start, g.
     pub start_fuel_g: f64,
     /// Initial SOC.
@@ -182,6 +209,8 @@ struct Outcome {
     ratio: f64,
     mode: u8,
     p_j: f64,
+    /// Accessory power the battery could not supply (only the last-resort outcome), W.
+    accessory_unmet_w: f64,
 }
 
 /// Step context shared by all candidates.
@@ -197,6 +226,12 @@ struct Ctx {
     engine_was_on: bool,
     s_equiv: f64,
     torque_fraction: f64,
+    /// The traction search and the battery's reserve: besides the strategy's candidates, full
+    /// load on a grid of engine speeds and at the present one, engine starts at any speed, and
+    /// the engine running to charge the battery at rest, coasting or braking.
+    extended: bool,
+    /// Accessory load shedding (the last search, when nothing feeds the accessories in full).
+    shed: bool,
 }
 
 fn evt_train(doc: &VehicleDoc) -> Result<EvtTrain> {
@@ -358,6 +393,9 @@ impl Hybrid {
                 soc_target: c.soc_target,
             },
             start_energy_j,
+            start_reserve_soc: (START_RESERVE_STARTS * start_energy_j
+                + START_RESERVE_ACCESSORY_S * base.accessory_w)
+                / (h.battery.nominal_voltage_v * h.battery.capacity_ah * 3600.0),
             start_fuel_g: START_FUEL_IDLE_SECONDS
                 * base.engine.fuel_rate(base.engine.idle_speed, 0.0),
             soc_initial: c.soc_initial,
@@ -395,11 +433,18 @@ impl Hybrid {
         self
     }
 
-    /// Initial state: engine off, SOC as documented.
+    /// Initial state: SOC as documented, engine off, unless the battery holds less than a
+    /// start's reserve above its floor: then the key-on start leaves it idling (the battery
+    /// could not start it later without leaving its window).
     pub fn initial_state(&self) -> PowertrainState {
+        let idling = self.soc_initial < self.strategy.soc_min + self.start_reserve_soc;
         PowertrainState {
-            engine_speed: 0.0,
-            engine_on: false,
+            engine_speed: if idling {
+                self.base.engine.idle_speed
+            } else {
+                0.0
+            },
+            engine_on: idling,
             soc: self.soc_initial,
         }
     }
@@ -413,7 +458,6 @@ impl Hybrid {
         p_elec_machines: f64,
         started: bool,
     ) -> Option<Outcome> {
-        let p_mech_machines = o.t_m * o.w_m + o.t_g * o.w_g;
         let st = &self.strategy;
         let b = &self.battery;
         let p_start = if started {
@@ -421,17 +465,50 @@ impl Hybrid {
         } else {
             0.0
         };
-        let p_term = p_elec_machines + self.base.accessory_w + p_start;
+        // SOC window, a hard limit at the end of the step: no discharge below the floor, no
+        // charge above the ceiling (a state outside the window may only move back towards it).
+        // With the engine stopped the battery keeps the energy of a start above the floor, so
+        // that the engine can always be started from it.
+        let floor = if o.engine_on {
+            st.soc_min
+        } else {
+            st.soc_min + self.start_reserve_soc
+        };
+        let mut accessory = self.base.accessory_w;
+        if ctx.shed && ctx.dt < QUASI_STATIC_DT_S {
+            // Load shedding: the accessories get what the battery can give within its window
+            // and power limit after the machines and the start; the rest is unmet.
+            let room_a = ((ctx.soc - floor) * b.capacity_coulombs() / ctx.dt).max(0.0);
+            let matched = b.ocv_v(ctx.soc) / (2.0 * b.resistance_ohm(ctx.soc, false));
+            let i = room_a.min(matched);
+            let p_room = (b.terminal_voltage_v(ctx.soc, i) * i).min(b.max_discharge_power_w);
+            // A hair below the limit so that round-off cannot cross the floor.
+            let p_room = p_room * (1.0 - 1e-9) - 1e-6;
+            accessory = (p_room - p_elec_machines - p_start).clamp(0.0, accessory);
+        }
+        o.accessory_unmet_w = self.base.accessory_w - accessory;
+        let p_term = p_elec_machines + accessory + p_start;
         if p_term > b.max_discharge_power_w || p_term < -b.max_charge_power_w {
             return None;
         }
-        // SOC window: no propulsion from the battery at the floor, no charging at the ceiling.
-        if (ctx.soc <= st.soc_min && p_mech_machines > 1e-9)
-            || (ctx.soc >= st.soc_max && p_term < 0.0)
+        let current = b.current_for_terminal_power(ctx.soc, p_term)?;
+        let soc_next = b.soc_after(ctx.soc, current, ctx.dt);
+        // Stopping the engine needs the start reserve too, or it could not be started again.
+        let stop = !o.engine_on && ctx.engine_was_on;
+        if ctx.dt >= QUASI_STATIC_DT_S {
+            // A steady-state evaluation (the performance tests' sustained figures): no end of
+            // step to hold; no propulsion from the battery at the floor, no charging at the top.
+            let p_mech_machines = o.t_m * o.w_m + o.t_g * o.w_g;
+            if (ctx.soc <= st.soc_min && p_mech_machines > 1e-9)
+                || (ctx.soc >= st.soc_max && p_term < 0.0)
+            {
+                return None;
+            }
+        } else if ((current > 0.0 || stop) && soc_next < floor)
+            || (current < 0.0 && soc_next > st.soc_max)
         {
             return None;
         }
-        let current = b.current_for_terminal_power(ctx.soc, p_term)?;
         let loss_b = b.internal_loss_w(ctx.soc, current);
         let start_fuel_w = if started {
             self.start_fuel_g * GASOLINE_LHV_J_PER_G / ctx.dt
@@ -451,7 +528,8 @@ impl Hybrid {
             + st.w_m * (o.loss_m + o.loss_g)
             + st.w_t * (o.trans_loss + o.conv_loss)
             + st.w_b * loss_b
-            + ctx.s_equiv * p_term;
+            + ctx.s_equiv * p_term
+            + SHED_PENALTY * o.accessory_unmet_w;
         Some(o)
     }
 
@@ -479,8 +557,44 @@ impl Hybrid {
             engine_was_on: state.engine_on,
             s_equiv: st.w_c1 + st.w_c2 * (state.soc - st.soc_target),
             torque_fraction: d.engine_torque_fraction,
+            extended: false,
+            shed: false,
         };
 
+        let shares: &[f64] = if t_wheel_req < 0.0 {
+            &REGEN_SHARES
+        } else {
+            &[1.0]
+        };
+        // The strategy: the cheapest of its candidates that meets the demand.
+        let mut best = self.cheapest(&ctx, t_wheel_req, shares);
+        // None does: traction first. Search wider (full load at any engine speed, engine starts,
+        // the engine charging a battery at its floor), then, if the demand is still beyond
+        // reach, the largest deliverable share of it; and if even that leaves the accessories
+        // unfed, the same with load shedding.
+        for shed in [false, true] {
+            if best.is_some() {
+                break;
+            }
+            let wide = Ctx {
+                extended: true,
+                shed,
+                ..ctx
+            };
+            best = self.cheapest(&wide, t_wheel_req, shares);
+            if best.is_none() && t_wheel_req > 0.0 {
+                best = self.largest_share(&wide, t_wheel_req);
+            }
+        }
+        // Nothing at all is feasible (an accessory load beyond what the machine can generate
+        // with the battery at its floor, say): coast with the engine off, the battery feeding the
+        // accessories only as far as its floor allows; the rest is reported unmet.
+        let o = best.unwrap_or_else(|| self.exhausted(&ctx));
+        self.apply(state, d, &ctx, f_req, &road, m_eq, o)
+    }
+
+    /// The cheapest candidate over the given shares of the wheel torque demand.
+    fn cheapest(&self, ctx: &Ctx, t_wheel_req: f64, shares: &[f64]) -> Option<Outcome> {
         let mut best: Option<Outcome> = None;
         let mut consider = |o: Option<Outcome>| {
             if let Some(o) = o {
@@ -489,50 +603,85 @@ impl Hybrid {
                 }
             }
         };
-        let shares: &[f64] = if t_wheel_req < 0.0 {
-            &REGEN_SHARES
-        } else {
-            &[1.0]
-        };
         for &share in shares {
-            self.candidates(&ctx, t_wheel_req * share, &mut consider);
+            self.candidates(ctx, t_wheel_req * share, &mut consider);
         }
-        if best.is_none() && t_wheel_req > 0.0 {
-            // Demand beyond reach: find the largest deliverable share by bisection.
-            let (mut lo, mut hi) = (0.0, 1.0);
-            for _ in 0..10 {
-                let mid = 0.5 * (lo + hi);
-                let mut found: Option<Outcome> = None;
-                self.candidates(&ctx, t_wheel_req * mid, &mut |o: Option<Outcome>| {
-                    if let Some(o) = o {
-                        if found.is_none_or(|b| o.cost < b.cost) {
-                            found = Some(o);
-                        }
-                    }
-                });
-                if found.is_some() {
+        best
+    }
+
+    /// The engine speed of the traction search: from the present speed (idle for a start)
+    /// towards the speed the CVT schedule gives the demanded power (the peak-power speed at
+    /// full demand) at [`TRACTION_ENGINE_RAMP_RAD_PER_S2`].
+    fn traction_speed(&self, ctx: &Ctx) -> f64 {
+        let b = &self.base;
+        let e = &b.engine;
+        let p = ctx.p_demand + b.accessory_w;
+        let target = (b.cvt.floor_speed + b.cvt.floor_rise_per_w * p)
+            .max(b.optimal_speed.eval(p))
+            .clamp(e.idle_speed, e.peak_power_speed);
+        let from = if ctx.engine_was_on {
+            ctx.w_prev.max(e.idle_speed)
+        } else {
+            e.idle_speed
+        };
+        let step = TRACTION_ENGINE_RAMP_RAD_PER_S2 * ctx.dt;
+        if from < target {
+            (from + step).min(target)
+        } else {
+            (from - step).max(target)
+        }
+    }
+
+    /// The largest share of a traction demand some candidate delivers (bisection to
+    /// 1/2^[`TRACTION_BISECTIONS`]), with the cheapest candidate at that share; failing every
+    /// share, the zero-torque candidates.
+    fn largest_share(&self, ctx: &Ctx, t_wheel_req: f64) -> Option<Outcome> {
+        let (mut lo, mut hi) = (0.0, 1.0);
+        let mut best = None;
+        for _ in 0..TRACTION_BISECTIONS {
+            let mid = 0.5 * (lo + hi);
+            match self.cheapest(ctx, t_wheel_req, &[mid]) {
+                Some(o) => {
                     lo = mid;
-                    best = found;
-                } else {
-                    hi = mid;
+                    best = Some(o);
                 }
+                None => hi = mid,
             }
         }
-        // Nothing at all is feasible (battery exhausted at rest, say): coast with the engine off
-        // and the battery feeding the accessories.
-        let o = best.unwrap_or_else(|| {
-            let mut o = Outcome {
-                t_wheel: 0.0,
-                ..Default::default()
-            };
-            o.p_term = self.base.accessory_w;
-            o.current = self
-                .battery
-                .current_for_terminal_power(ctx.soc, o.p_term)
-                .unwrap_or(0.0);
-            o
-        });
-        self.apply(state, d, &ctx, f_req, &road, m_eq, o)
+        best.or_else(|| self.cheapest(ctx, t_wheel_req, &[0.0]))
+    }
+
+    /// The last resort: engine off, no wheel torque, the battery feeding as much of the
+    /// accessory load as it can without leaving its window; the rest is unmet.
+    fn exhausted(&self, ctx: &Ctx) -> Outcome {
+        let b = &self.battery;
+        let st = &self.strategy;
+        let need = self.base.accessory_w;
+        // Largest discharge power that keeps the end-of-step SOC at or above the floor (with
+        // the engine stopped, the floor and a start's reserve).
+        let floor = st.soc_min + self.start_reserve_soc;
+        let room_c = ((ctx.soc - floor) * b.capacity_coulombs() / ctx.dt).max(0.0);
+        let mut p = need.min(b.max_discharge_power_w);
+        let mut current = b.current_for_terminal_power(ctx.soc, p);
+        if current.is_none_or(|i| i > room_c) {
+            // Bisect the power down to what the floor (and the pack) allow.
+            let (mut lo, mut hi) = (0.0, p);
+            for _ in 0..30 {
+                let mid = 0.5 * (lo + hi);
+                match b.current_for_terminal_power(ctx.soc, mid) {
+                    Some(i) if i <= room_c => lo = mid,
+                    _ => hi = mid,
+                }
+            }
+            p = lo;
+            current = b.current_for_terminal_power(ctx.soc, p);
+        }
+        Outcome {
+            p_term: p,
+            current: current.unwrap_or(0.0),
+            accessory_unmet_w: need - p,
+            ..Default::default()
+        }
     }
 
     /// Enumerates the candidates that deliver wheel torque `t_wheel` (the rest of a braking
@@ -590,20 +739,30 @@ impl Hybrid {
             ctx.v >= tc.lockup_speed_mps
                 || (t_wheel <= 0.0 && ctx.engine_was_on && ctx.v >= self.coast_lockup_speed_mps)
         });
+        let opt = b.optimal_speed.eval(ctx.p_demand);
+        let ratio = b.cvt.scheduled_ratio(ctx.w_out, ctx.p_demand, opt);
         if ctx.v <= 0.0 || (t_wheel <= 0.0 && !locked) {
             // Engine stopped (at rest, or coasting below lock-up): brakes hold the car.
             consider(self.stopped(ctx));
+            if ctx.extended && b.converter.is_some() {
+                // The battery's reserve: the engine idles against the open converter (the
+                // brakes hold the creep torque) and the machine charges.
+                self.mild_at_ratio(ctx, t_wheel, false, ratio, consider);
+            }
             return;
         }
-        let opt = b.optimal_speed.eval(ctx.p_demand);
-        let ratio = b.cvt.scheduled_ratio(ctx.w_out, ctx.p_demand, opt);
         self.mild_at_ratio(ctx, t_wheel, locked, ratio, consider);
         // At high demand the CVT may also put the engine at its rated-power speed (full pedal).
-        if ctx.p_demand > 0.5 * e.peak_power_w && ctx.w_out > 0.0 {
+        if (ctx.extended || ctx.p_demand > 0.5 * e.peak_power_w) && ctx.w_out > 0.0 {
             let full = (e.peak_power_speed / ctx.w_out).clamp(b.cvt.min_ratio, b.cvt.max_ratio);
             if (full - ratio).abs() > 1e-3 {
                 self.mild_at_ratio(ctx, t_wheel, locked, full, consider);
             }
+        }
+        if ctx.extended && ctx.w_out > 0.0 {
+            // Traction search: the engine on its way to the rated speed.
+            let rt = (self.traction_speed(ctx) / ctx.w_out).clamp(b.cvt.min_ratio, b.cvt.max_ratio);
+            self.mild_at_ratio(ctx, t_wheel, locked, rt, consider);
         }
     }
 
@@ -662,7 +821,9 @@ impl Hybrid {
         let t_need = t_need + p_j / w;
         let w_m = w * self.machine_ratio;
         let t_m_max = self.machine.max_torque(w_m);
-        let fuel_cut = t_wheel <= 0.0;
+        // Fuel cut-off in deceleration with the lock-up clutch closed; with it open (at rest, or
+        // coasting slowly) the engine runs only fuelled, at idle against the converter.
+        let fuel_cut = t_wheel <= 0.0 && locked;
         let t_max = e.max_torque(w) * ctx.torque_fraction;
         for split in SPLITS {
             let t_m = split * t_m_max;
@@ -673,15 +834,16 @@ impl Hybrid {
             let (loss_m, p_m) = Self::machine_power(&self.machine, w_m, t_m);
             let mut t_e = t_need - t_mc;
             let mut t_w = t_wheel_dl;
+            let mut churn = 0.0;
             let fuel;
             if fuel_cut {
                 // Fuel off, engine motored: it absorbs down to its closed-throttle torque; the
                 // brakes take what the engine and machine do not.
                 let t_ct = e.closed_throttle_torque(w);
-                if t_e > 0.0 {
+                if t_e > 0.0 && !ctx.extended {
                     continue;
                 }
-                if t_e < t_ct {
+                if t_e <= 0.0 && t_e < t_ct {
                     // Shortfall in braking absorbed by the friction brakes: reduce the
                     // driveline's share of the braking torque.
                     t_e = t_ct;
@@ -709,6 +871,23 @@ impl Hybrid {
                     consider(self.finish(ctx, o, p_m, started));
                     continue;
                 }
+                // The battery's reserve in deceleration: the engine fuelled to drive the machine
+                // as a generator.
+                fuel = if t_e > 0.0 {
+                    if t_e > t_max {
+                        continue;
+                    }
+                    e.fuel_rate(w, t_e)
+                } else {
+                    0.0
+                };
+            } else if t_e < 0.0 && !locked && ctx.extended {
+                // Converter open and the engine slowing faster than its drag alone allows (the
+                // battery's reserve holds it running): fuel off, and what the closed throttle
+                // cannot absorb churns in the converter against the braked turbine.
+                let t_ct = e.closed_throttle_torque(w);
+                churn = (t_ct - t_e).max(0.0) * w;
+                t_e = t_e.max(t_ct);
                 fuel = 0.0;
             } else {
                 if t_e < 0.0 || t_e > t_max {
@@ -725,9 +904,9 @@ impl Hybrid {
                 t_m,
                 loss_m,
                 trans_loss: trans + coupling,
-                conv_loss,
+                conv_loss: conv_loss + churn,
                 t_wheel: t_w,
-                ratio: w / ctx.w_out.max(1e-9),
+                ratio: if locked { w / ctx.w_out } else { ratio },
                 p_j,
                 ..Default::default()
             };
@@ -746,6 +925,9 @@ impl Hybrid {
         let t_out = b.final_drive.input_torque(t_wheel);
         if ctx.v <= 0.0 {
             consider(self.stopped(ctx));
+            if ctx.extended {
+                self.strong_neutral_charge(ctx, consider);
+            }
             return;
         }
         // Electric drive or regeneration: clutch open, engine off, CVT on its schedule.
@@ -776,11 +958,19 @@ impl Hybrid {
             consider(self.finish(ctx, o, p, false));
         }
         if t_wheel <= 0.0 {
+            if ctx.extended {
+                self.strong_neutral_charge(ctx, consider);
+            }
             return;
         }
-        // Engine on, clutch closed (or slipping at launch), machine assisting or charging.
+        // Engine on, clutch closed (or slipping at launch), machine assisting or charging; in
+        // the traction search also at full load from the present engine speed up to rated.
         let started = !ctx.engine_was_on;
-        for &(w_pt, t_pt) in &self.engine_points {
+        let ramp = ctx.extended.then(|| {
+            let w = self.traction_speed(ctx);
+            (w, e.max_torque(w))
+        });
+        for (w_pt, t_pt) in self.engine_points.iter().copied().chain(ramp) {
             let rt = (w_pt / ctx.w_out).clamp(b.cvt.min_ratio, b.cvt.max_ratio);
             let w_in = rt * ctx.w_out;
             let slipping = w_in < e.idle_speed;
@@ -829,6 +1019,46 @@ impl Hybrid {
                     conv_loss: slip,
                     t_wheel,
                     ratio: rt,
+                    p_j,
+                    ..Default::default()
+                };
+                consider(self.finish(ctx, o, self.machine.electrical_power_w(w_m, t_m), started));
+            }
+        }
+    }
+
+    /// The strong C-ISG's battery reserve when it cannot drive: the CVT's forward clutch open
+    /// (push-belt CVTs carry a drive-neutral-reverse planetary set with a wet forward clutch at
+    /// the variator input; Bosch/VDT push-belt CVT descriptions), the starting clutch closed,
+    /// so the engine turns the machine on the input shaft as a generator while the brakes hold
+    /// or slow the car.
+    fn strong_neutral_charge(&self, ctx: &Ctx, consider: &mut impl FnMut(Option<Outcome>)) {
+        let b = &self.base;
+        let e = &b.engine;
+        let started = !ctx.engine_was_on;
+        let w_from = if started { e.idle_speed } else { ctx.w_prev };
+        for k in CHARGE_SPEEDS_OVER_IDLE {
+            let w = (k * e.idle_speed).min(e.max_speed);
+            let p_j = e.inertia_kg_m2 * (w * w - w_from * w_from) / (2.0 * ctx.dt);
+            let w_m = w * self.machine_ratio;
+            let t_spin = b.cvt.spin_torque(w);
+            let t_max = e.max_torque(w) * ctx.torque_fraction;
+            for share in CHARGE_SHARES {
+                let t_m = -share * self.machine.max_torque(w_m);
+                let t_e = t_spin - t_m * self.machine_ratio + p_j / w;
+                if t_e <= 0.0 || t_e > t_max {
+                    continue;
+                }
+                let o = Outcome {
+                    engine_on: true,
+                    w_e: w,
+                    t_e,
+                    fuel: e.fuel_rate(w, t_e),
+                    w_m,
+                    t_m,
+                    loss_m: self.machine.loss_w(w_m, t_m),
+                    trans_loss: t_spin * w,
+                    t_wheel: 0.0,
                     p_j,
                     ..Default::default()
                 };
@@ -894,13 +1124,19 @@ impl Hybrid {
             {
                 eval(0.0, 0.0, 0.0, 0.0, false, &speeds[..n]);
             }
-            if t_wheel <= 0.0 || ctx.v <= 0.0 {
+            // The traction search adds the present engine speed and a full grid, and the battery's
+            // reserve lets the engine run to charge at rest and in deceleration.
+            if !ctx.extended && (t_wheel <= 0.0 || ctx.v <= 0.0) {
                 continue;
             }
+            let ramp = ctx.extended.then(|| {
+                let w = self.traction_speed(ctx);
+                (w, e.max_torque(w))
+            });
             // Engine on: for each candidate speed, the engine torques the machines can react
             // form an interval; try its quarter points and the speed's best-efficiency torque
             // (measured: two-mode urban 35.5 mpg with 4 points, 36.3 with 6, 36.6 with 10).
-            for &(w_e, t_best) in &self.evt_engine_speeds {
+            for (w_e, t_best) in self.evt_engine_speeds.iter().copied().chain(ramp) {
                 mode.compiled.speeds(&[ctx.w_out, w_e], &mut speeds[..n]);
                 let (w1, w2) = (speeds[mode.mg1], speeds[mode.mg2]);
                 if w1.abs() > gen.max_speed() || w2.abs() > self.machine.max_speed() {
@@ -1024,6 +1260,7 @@ impl Hybrid {
             generator_speed: o.w_g,
             generator_torque: o.t_g,
             mode: o.mode,
+            accessory_shortfall_w: o.accessory_unmet_w,
             energy: StepEnergy {
                 fuel: fuel_j,
                 aero: road.aero_n * ctx.v * dt,
@@ -1043,7 +1280,7 @@ impl Hybrid {
                     shortfall * ctx.v * dt
                 } else {
                     0.0
-                },
+                } + o.accessory_unmet_w * dt,
             },
         }
     }

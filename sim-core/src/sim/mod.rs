@@ -271,7 +271,7 @@ impl Recorder {
         self.fuel_g += fuel;
         self.cold_g += r.cold_extra_g_per_s * dt;
         self.distance_m += distance_m;
-        if r.shortfall_n > 1.0 {
+        if r.shortfall_n > 1.0 || r.accessory_shortfall_w > 1.0 {
             self.unmet_s += dt;
         }
         if r.fuel_cut {
