@@ -317,7 +317,7 @@ impl Recorder {
         self.fuel_g += fuel;
         self.cold_g += r.cold_extra_g_per_s * dt;
         self.distance_m += distance_m;
-        if r.shortfall_n > 1.0 {
+        if r.shortfall_n > 1.0 || r.accessory_shortfall_w > 1.0 {
             self.unmet_s += dt;
             let s = self.unmet_open.get_or_insert((t_mid - 0.5 * dt, 0.0));
             s.1 += dt;
