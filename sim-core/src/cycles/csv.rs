@@ -7,6 +7,21 @@ use super::Cycle;
 use crate::error::{Result, SimError};
 use crate::units::kph_to_mps;
 
+/// Largest time step between two rows, s. The built-in cycles (EPA, WLTC, NEDC) are sampled
+/// at 1 Hz; the steppers take one backward step per row, so a longer step averages speed and
+/// acceleration over it and an hour-long gap would drive a distance no powertrain state has
+/// been checked for (a 10^6 s gap once drove the one-mode EVT 6944 km on no fuel to SOC -3.2).
+/// 10 s still admits cycles resampled at 0.1 Hz.
+pub const MAX_TIME_STEP_S: f64 = 10.0;
+
+/// Highest target speed accepted, km/h: above the top speed of every standard cycle (WLTC 3b
+/// peaks at 131.3 km/h, US06 at 129.2) and of any vehicle the document's ranges describe, and
+/// low enough that road-load powers (∝ v³) stay finite.
+pub const MAX_SPEED_KPH: f64 = 300.0;
+
+/// Largest road grade accepted, percent (either sign).
+pub const MAX_GRADE_PCT: f64 = 60.0;
+
 fn parse_err(line: usize, message: impl Into<String>) -> SimError {
     SimError::Parse {
         what: "drive cycle CSV".into(),
@@ -18,9 +33,10 @@ fn parse_err(line: usize, message: impl Into<String>) -> SimError {
 /// Parses a drive cycle from CSV text. `id` names the result.
 ///
 /// Rules: a header line naming the columns (any order, case-insensitive); `time_s` is required
-/// and must strictly increase; exactly one of `speed_kph` / `speed_mps` is required, every speed
-/// finite and non-negative; `grade_pct` is optional, within ±60 %. Blank lines and lines starting
-/// with `#` are ignored. At least two data rows are needed.
+/// and must strictly increase by at most [`MAX_TIME_STEP_S`] per row; exactly one of
+/// `speed_kph` / `speed_mps` is required, every speed finite, non-negative and at most
+/// [`MAX_SPEED_KPH`]; `grade_pct` is optional, within ±[`MAX_GRADE_PCT`]. Blank lines and lines
+/// starting with `#` are ignored. At least two data rows are needed. Errors name the line.
 pub fn parse_csv(text: &str, id: &str) -> Result<Cycle> {
     let mut lines = text
         .lines()
@@ -65,6 +81,7 @@ pub fn parse_csv(text: &str, id: &str) -> Result<Cycle> {
     let mut time_s = Vec::new();
     let mut speed_mps = Vec::new();
     let mut grade = Vec::new();
+    let mut prev_line = header_line;
     for (line_no, line) in lines {
         let fields: Vec<&str> = line.split(',').map(str::trim).collect();
         if fields.len() != names.len() {
@@ -93,7 +110,17 @@ pub fn parse_csv(text: &str, id: &str) -> Result<Cycle> {
             if t <= prev {
                 return Err(parse_err(
                     line_no,
-                    format!("time must increase: {t} s follows {prev} s"),
+                    format!("time must increase: {t} s follows {prev} s (line {prev_line})"),
+                ));
+            }
+            if t - prev > MAX_TIME_STEP_S {
+                return Err(parse_err(
+                    line_no,
+                    format!(
+                        "time step of {} s from {prev} s (line {prev_line}) to {t} s is over \
+                         the {MAX_TIME_STEP_S} s limit",
+                        t - prev
+                    ),
                 ));
             }
         }
@@ -101,16 +128,25 @@ pub fn parse_csv(text: &str, id: &str) -> Result<Cycle> {
         if v < 0.0 {
             return Err(parse_err(
                 line_no,
-                format!("speed must not be negative: {v}"),
+                format!("`{}` must not be negative: {v}", names[v_col]),
+            ));
+        }
+        if v * v_scale > kph_to_mps(MAX_SPEED_KPH) {
+            return Err(parse_err(
+                line_no,
+                format!(
+                    "`{}` {v} is over the {MAX_SPEED_KPH} km/h limit",
+                    names[v_col]
+                ),
             ));
         }
         let g = match g_col {
             Some(c) => {
                 let g = num(c, "grade_pct")?;
-                if g.abs() > 60.0 {
+                if g.abs() > MAX_GRADE_PCT {
                     return Err(parse_err(
                         line_no,
-                        format!("grade_pct {g} is outside -60..=60"),
+                        format!("grade_pct {g} is outside -{MAX_GRADE_PCT}..={MAX_GRADE_PCT}"),
                     ));
                 }
                 g / 100.0
@@ -120,6 +156,7 @@ pub fn parse_csv(text: &str, id: &str) -> Result<Cycle> {
         time_s.push(t);
         speed_mps.push(v * v_scale);
         grade.push(g);
+        prev_line = line_no;
     }
     if time_s.len() < 2 {
         return Err(parse_err(
@@ -156,6 +193,19 @@ mod tests {
     }
 
     #[test]
+    fn a_ten_second_step_is_accepted_and_a_longer_one_refused() {
+        assert!(parse_csv("time_s,speed_kph\n0,0\n10,0\n", "t").is_ok());
+        let err = parse_csv("time_s,speed_kph\n0,0\n1,20\n1000001,20\n", "t")
+            .unwrap_err()
+            .to_string();
+        assert_eq!(
+            err,
+            "cannot parse drive cycle CSV: line 4: time step of 1000000 s from 1 s (line 3) \
+             to 1000001 s is over the 10 s limit"
+        );
+    }
+
+    #[test]
     fn errors_name_the_line() {
         let cases = [
             ("", "line 1"),
@@ -165,6 +215,30 @@ mod tests {
             ("time_s,speed_kph\n0,0\n1,abc\n", "line 3"),
             ("time_s,speed_kph\n0,0\n\n1,1,1\n", "line 4"),
             ("time,speed\n0,0\n", "time_s"),
+            (
+                "time_s,speed_kph\n0,0\n1,nan\n",
+                "line 3: `speed_kph` is not finite",
+            ),
+            (
+                "time_s,speed_kph\n0,0\n1,inf\n",
+                "line 3: `speed_kph` is not finite",
+            ),
+            (
+                "time_s,speed_kph\n0,0\n1,-1\n",
+                "line 3: `speed_kph` must not be negative: -1",
+            ),
+            (
+                "time_s,speed_mps\n0,0\n1,100\n",
+                "line 3: `speed_mps` 100 is over",
+            ),
+            (
+                "time_s,speed_kph\n0,0\n1,5\n1,6\n",
+                "line 4: time must increase: 1 s follows 1 s (line 3)",
+            ),
+            (
+                "time_s,speed_kph\n0,0\n# gap\n11,0\n",
+                "line 4: time step of 11 s from 0 s (line 2)",
+            ),
         ];
         for (text, needle) in cases {
             let err = parse_csv(text, "t").unwrap_err().to_string();

@@ -5,7 +5,7 @@
 
 mod csv;
 
-pub use self::csv::parse_csv;
+pub use self::csv::{parse_csv, MAX_GRADE_PCT, MAX_SPEED_KPH, MAX_TIME_STEP_S};
 use crate::error::{Result, SimError};
 use crate::units::kph_to_mps;
 use serde::Serialize;
