@@ -2,7 +2,9 @@
 //!
 //! Every failure a client can cause becomes `{"error": {"kind", "message", ...}}` with the field,
 //! value and allowed range where they are known, so the UI can show the message beside the
-//! input. Internal failures are logged and answered with a generic 500.
+//! input; `errors` lists every problem (a vehicle document with three bad fields gives three),
+//! the first of them repeated at the top level for clients that read only one. Internal
+//! failures are logged and answered with a generic 500.
 
 use axum::extract::rejection::JsonRejection;
 use axum::http::{header, HeaderValue, StatusCode};
@@ -61,11 +63,12 @@ pub enum ApiError {
     Internal,
 }
 
-/// The `error` object of an error response.
-#[derive(Debug, Serialize, PartialEq, utoipa::ToSchema)]
+/// The `error` object of an error response: the first problem's fields, and every problem in
+/// `errors`.
+#[derive(Debug, Clone, Serialize, PartialEq, utoipa::ToSchema)]
 pub struct ErrorBody {
-    /// Machine-readable kind: `invalid_field`, `parse`, `unknown_id`, `unsupported`,
-    /// `unknown_field`, `malformed_json`, `invalid_body`, `payload_too_large`,
+    /// Machine-readable kind: `invalid_field`, `missing_field`, `parse`, `unknown_id`,
+    /// `unsupported`, `unknown_field`, `malformed_json`, `invalid_body`, `payload_too_large`,
     /// `unsupported_media_type`, `not_found` (no such API path), `conflict`, `queue_full`,
     /// `internal`.
     pub kind: String,
@@ -83,6 +86,11 @@ pub struct ErrorBody {
     pub known: Option<Vec<String>>,
     /// Human-readable description.
     pub message: String,
+    /// Every problem, in document order, each with the fields above (the first is the one at
+    /// the top level). Absent inside the list itself.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    #[schema(no_recursion)]
+    pub errors: Option<Vec<ErrorBody>>,
 }
 
 impl ApiError {
@@ -107,37 +115,24 @@ impl ApiError {
         }
     }
 
-    /// The JSON `error` object of this error.
+    /// The JSON `error` object of this error: the first problem, and `errors` with all.
     pub fn body(&self) -> ErrorBody {
-        let plain = |kind: &str, message: String| ErrorBody {
-            kind: kind.into(),
-            field: None,
-            value: None,
-            allowed: None,
-            known: None,
-            message,
+        let items = match self {
+            ApiError::Sim(e) => e.errors().iter().map(sim_body).collect(),
+            other => vec![other.single_body()],
         };
+        let mut body = items.first().cloned().unwrap_or_else(|| {
+            // A `SimError::Document` always holds problems; an empty one is still an answer.
+            plain("invalid_field", "the document has a problem".into())
+        });
+        body.errors = Some(items);
+        body
+    }
+
+    /// The body of a non-`sim-core` error (one problem).
+    fn single_body(&self) -> ErrorBody {
         match self {
-            ApiError::Sim(e) => {
-                let mut body = plain(sim_kind(e), e.to_string());
-                match e {
-                    SimError::InvalidField {
-                        field,
-                        value,
-                        allowed,
-                    } => {
-                        body.field = Some(field.clone());
-                        body.value = Some(value.clone());
-                        body.allowed = Some(allowed.clone());
-                    }
-                    SimError::UnknownId { id, known, .. } => {
-                        body.value = Some(id.clone());
-                        body.known = Some(known.clone());
-                    }
-                    _ => {}
-                }
-                body
-            }
+            ApiError::Sim(e) => sim_body(e),
             ApiError::UnknownField {
                 scope,
                 field,
@@ -186,12 +181,59 @@ impl ApiError {
     }
 }
 
+/// A body with only a kind and a message.
+fn plain(kind: &str, message: String) -> ErrorBody {
+    ErrorBody {
+        kind: kind.into(),
+        field: None,
+        value: None,
+        allowed: None,
+        known: None,
+        message,
+        errors: None,
+    }
+}
+
+/// The body of one `sim-core` problem (a [`SimError::Document`] is listed by [`ApiError::body`]).
+fn sim_body(e: &SimError) -> ErrorBody {
+    let mut body = plain(sim_kind(e), e.to_string());
+    match e {
+        SimError::InvalidField {
+            field,
+            value,
+            allowed,
+        } => {
+            body.field = Some(field.clone());
+            body.value = Some(value.clone());
+            body.allowed = Some(allowed.clone());
+        }
+        SimError::MissingField { field, expected } => {
+            body.field = Some(field.clone());
+            body.allowed = Some(expected.clone());
+        }
+        SimError::UnknownField { field, known } => {
+            body.field = Some(field.clone());
+            body.known = Some(known.clone());
+        }
+        SimError::UnknownId { id, known, .. } => {
+            body.value = Some(id.clone());
+            body.known = Some(known.clone());
+        }
+        SimError::Parse { .. } | SimError::Unsupported { .. } | SimError::Document { .. } => {}
+    }
+    body
+}
+
 fn sim_kind(e: &SimError) -> &'static str {
     match e {
         SimError::InvalidField { .. } => "invalid_field",
+        SimError::MissingField { .. } => "missing_field",
+        SimError::UnknownField { .. } => "unknown_field",
         SimError::Parse { .. } => "parse",
         SimError::UnknownId { .. } => "unknown_id",
         SimError::Unsupported { .. } => "unsupported",
+        // Listed problem by problem; the kind of a list is its first problem's.
+        SimError::Document { errors, .. } => errors.first().map_or("invalid_field", sim_kind),
     }
 }
 
@@ -251,6 +293,35 @@ mod tests {
         assert_eq!(body.field.as_deref(), Some("mass_kg"));
         assert_eq!(body.value.as_deref(), Some("-5"));
         assert_eq!(body.allowed.as_deref(), Some("300..=10000"));
+    }
+
+    #[test]
+    fn a_document_with_several_problems_lists_them_and_leads_with_the_first() {
+        let first = SimError::invalid("mass_kg", -5.0, "300..=10000");
+        let missing = SimError::MissingField {
+            field: "hybrid.battery.capacity_ah".into(),
+            expected: "a number in 0.5..=500".into(),
+        };
+        let e = ApiError::from(
+            SimError::from_errors("vehicle document", vec![first.clone(), missing]).unwrap(),
+        );
+        assert_eq!(e.status(), StatusCode::UNPROCESSABLE_ENTITY);
+        let body = e.body();
+        assert_eq!(body.kind, "invalid_field");
+        assert_eq!(body.field.as_deref(), Some("mass_kg"));
+        assert_eq!(body.message, first.to_string());
+        let errors = body.errors.expect("the list");
+        assert_eq!(errors.len(), 2);
+        assert_eq!(errors[1].kind, "missing_field");
+        assert_eq!(
+            errors[1].field.as_deref(),
+            Some("hybrid.battery.capacity_ah")
+        );
+        assert_eq!(errors[1].allowed.as_deref(), Some("a number in 0.5..=500"));
+        assert_eq!(errors[1].errors, None);
+        // One problem is a list of one.
+        let one = ApiError::from(first).body();
+        assert_eq!(one.errors.map(|e| e.len()), Some(1));
     }
 
     #[test]

@@ -21,13 +21,8 @@ use std::sync::{mpsc, OnceLock};
 use std::time::Instant;
 use utoipa::ToSchema;
 
-/// Largest grid the server and the command line accept, points per axis. `sim-core` takes up
-/// to [`sim_core::optimize::MAX_GRID`]; 40 × 40 = 1600 designs is about a minute of both cores,
-/// which is as long as one job should hold the pool.
-pub const SERVER_MAX_GRID: usize = 40;
-
-/// Largest Nelder-Mead budget accepted, iterations.
-pub const SERVER_MAX_REFINE_ITERATIONS: u64 = 100;
+// The grid and refinement limits are sim-core's (`MAX_GRID`, `MAX_REFINE_ITERATIONS`), the one
+// home the web page uses too.
 
 /// A sizing job: everything but `arch` has a default (the architecture's baseline problem,
 /// [`SizingProblem::around_baseline`]).
@@ -214,11 +209,11 @@ impl OptimizeRequest {
         }
         if let Some(g) = self.grid {
             for (i, n) in g.iter().enumerate() {
-                if !(2..=SERVER_MAX_GRID).contains(n) {
+                if !(2..=sim_core::optimize::MAX_GRID).contains(n) {
                     return Err(SimError::invalid(
                         format!("grid[{i}]"),
                         n,
-                        format!("2..={SERVER_MAX_GRID}"),
+                        format!("2..={}", sim_core::optimize::MAX_GRID),
                     )
                     .into());
                 }
@@ -235,11 +230,11 @@ impl OptimizeRequest {
             p.sim_method = m;
         }
         if let Some(n) = self.refine_iterations {
-            if n > SERVER_MAX_REFINE_ITERATIONS {
+            if n > sim_core::optimize::MAX_REFINE_ITERATIONS {
                 return Err(SimError::invalid(
                     "refine_iterations",
                     n,
-                    format!("0..={SERVER_MAX_REFINE_ITERATIONS}"),
+                    format!("0..={}", sim_core::optimize::MAX_REFINE_ITERATIONS),
                 )
                 .into());
             }

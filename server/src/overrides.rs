@@ -3,17 +3,19 @@
 
 use crate::error::ApiError;
 use serde_json::{Map, Value};
-use sim_core::VehicleDoc;
+use sim_core::{SimError, VehicleDoc};
 
 /// Merges `overrides` (a JSON object) into `base` and validates the result.
 ///
-/// Objects merge key by key, recursively; any other value replaces the preset's. A key the
-/// preset does not have is an [`ApiError::UnknownField`] naming its dotted path; an
-/// out-of-range value is the validator's `invalid_field` error.
+/// Objects merge key by key, recursively; any other value replaces the preset's. Every problem
+/// is reported at once: each key the preset does not have (`unknown_field` with its dotted
+/// path and the keys there) and each problem of the merged document (`invalid_field`,
+/// `missing_field`, ...), in that order.
 pub fn apply(base: &VehicleDoc, overrides: &Value) -> Result<VehicleDoc, ApiError> {
     let mut doc = serde_json::to_value(base).map_err(ApiError::internal)?;
+    let mut unknown = Vec::new();
     match (&mut doc, overrides) {
-        (Value::Object(into), Value::Object(from)) => merge(into, from, "")?,
+        (Value::Object(into), Value::Object(from)) => merge(into, from, "", &mut unknown),
         (_, Value::Null) => return Ok(base.clone()),
         _ => {
             return Err(ApiError::Body {
@@ -23,31 +25,38 @@ pub fn apply(base: &VehicleDoc, overrides: &Value) -> Result<VehicleDoc, ApiErro
             })
         }
     }
-    Ok(VehicleDoc::from_json(&doc.to_string())?)
+    let mut errors = unknown;
+    match VehicleDoc::from_value(&doc) {
+        Ok(doc) if errors.is_empty() => return Ok(doc),
+        Ok(_) => {}
+        Err(e) => errors.extend(e.errors().iter().cloned()),
+    }
+    match SimError::from_errors("vehicle document", errors) {
+        Some(e) => Err(e.into()),
+        None => Err(ApiError::internal(
+            "a merged vehicle failed without a problem",
+        )),
+    }
 }
 
+/// Copies `from` into `into` key by key; keys `into` lacks are skipped and recorded.
 fn merge(
     into: &mut Map<String, Value>,
     from: &Map<String, Value>,
     prefix: &str,
-) -> Result<(), ApiError> {
+    unknown: &mut Vec<SimError>,
+) {
     for (key, value) in from {
         let path = format!("{prefix}{key}");
+        let known: Vec<String> = into.keys().cloned().collect();
         match (into.get_mut(key), value) {
-            (None, _) => {
-                return Err(ApiError::UnknownField {
-                    scope: "vehicle",
-                    field: path,
-                    known: into.keys().cloned().collect(),
-                })
-            }
+            (None, _) => unknown.push(SimError::UnknownField { field: path, known }),
             (Some(Value::Object(inner)), Value::Object(value)) => {
-                merge(inner, value, &format!("{path}."))?
+                merge(inner, value, &format!("{path}."), unknown)
             }
             (Some(slot), value) => *slot = value.clone(),
         }
     }
-    Ok(())
 }
 
 #[cfg(test)]
@@ -75,13 +84,41 @@ mod tests {
 
     #[test]
     fn unknown_key_names_its_path() {
-        let Err(ApiError::UnknownField { field, known, .. }) =
+        let Err(ApiError::Sim(SimError::UnknownField { field, known })) =
             apply(&base(), &json!({"engine": {"power_kw": 1}}))
         else {
             panic!("expected an unknown-field error");
         };
         assert_eq!(field, "engine.power_kw");
         assert!(known.iter().any(|k| k == "peak_power_w"), "{known:?}");
+    }
+
+    #[test]
+    fn every_problem_of_the_overrides_is_reported() {
+        let Err(ApiError::Sim(e)) = apply(
+            &base(),
+            &json!({"mass_kg": -1.0, "engine": {"power_kw": 1, "idle_speed_rpm": "low"},
+                "cvt": {"max_ratio": 0.1}}),
+        ) else {
+            panic!("expected the document's errors");
+        };
+        let fields: Vec<_> = e.errors().iter().filter_map(SimError::field).collect();
+        assert_eq!(
+            fields,
+            [
+                "engine.power_kw",
+                "mass_kg",
+                "engine.idle_speed_rpm",
+                "cvt.max_ratio"
+            ],
+            "{e}"
+        );
+    }
+
+    #[test]
+    fn a_null_converter_override_removes_it_and_an_object_sets_it() {
+        let doc = apply(&base(), &json!({"torque_converter": null})).expect("valid");
+        assert_eq!(doc.torque_converter, None);
     }
 
     #[test]

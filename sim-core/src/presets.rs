@@ -6,7 +6,7 @@
 
 use crate::architectures::ArchId;
 use crate::components::battery::{BatteryDoc, Chemistry};
-use crate::components::electric_machine::{ElectricMachineDoc, MachineType};
+use crate::components::electric_machine::{ElectricMachineDoc, LossScaling, MachineType};
 use crate::error::Result;
 use crate::vehicle::{
     ColdStartDoc, ControlDoc, CvtDoc, EngineDoc, EvtDoc, FinalDriveDoc, HybridDoc,
@@ -151,7 +151,9 @@ fn machine(
         rated_speed_rpm: speed_rpm,
         base_speed_ratio: k,
         rotor_inertia_kg_m2,
-        loss_scaling: Default::default(),
+        // ADVISOR's published rule, both axes scaled (mc_trq_scale, mc_spd_scale); see
+        // components::electric_machine.
+        loss_scaling: LossScaling::Advisor,
     }
 }
 

@@ -1,15 +1,24 @@
 //! The vehicle document: every parameter of a simulated vehicle, as JSON with unit-suffixed keys.
 //!
 //! Documents are validated once after loading ([`VehicleDoc::validate`]); unknown keys are
-//! rejected. The presets hold the paper's vehicles. Every value the paper does not give is
+//! rejected, and every field is required except those the architecture decides (`hybrid`,
+//! `hybrid.generator`, `hybrid.evt`), so that leaving one out never changes the vehicle
+//! silently (`torque_converter: null` says "no converter"). Each document type's
+//! [`Field`] table (`VehicleDoc::FIELDS`, `EngineDoc::FIELDS`, ...) is the one home of its
+//! fields' allowed ranges; [`VehicleDoc::from_json`] reports every problem at once, each by its
+//! full path. The presets hold the paper's vehicles. Every value the paper does not give is
 //! chosen from a public source, written beside it; the conventional calibration is frozen here
 //! and reused unchanged by the hybrids.
 
+mod schema;
+
+pub use self::schema::{check, limit_at, Field, Kind, Limit, Origin, Presence};
 use crate::architectures::ArchId;
 use crate::components::battery::BatteryDoc;
 use crate::components::electric_machine::ElectricMachineDoc;
-use crate::error::{Result, SimError};
+use crate::error::{fmt_number, Result, SimError};
 use serde::{Deserialize, Serialize};
+use serde_json::Value;
 
 /// A complete vehicle description.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -49,7 +58,9 @@ pub struct VehicleDoc {
     pub engine: EngineDoc,
     /// Continuously variable transmission.
     pub cvt: CvtDoc,
-    /// Torque converter (absent where a starting clutch replaces it).
+    /// Torque converter; `null` where a starting clutch replaces it (required: leaving the key
+    /// out is an error, not "no converter").
+    #[serde(deserialize_with = "Option::deserialize")]
     pub torque_converter: Option<TorqueConverterDoc>,
     /// FTP-75 bag 1 cold-start model.
     pub cold_start: ColdStartDoc,
@@ -211,23 +222,221 @@ pub struct ColdStartDoc {
     pub warm_up_time_constant_s: f64,
 }
 
-fn check(errors: &mut Vec<SimError>, field: &str, value: f64, lo: f64, hi: f64) {
-    if !(value.is_finite() && value >= lo && value <= hi) {
-        errors.push(SimError::invalid(field, value, format!("{lo}..={hi}")));
+/// The architecture ids a document may name (as [`ArchId::as_str`] spells them).
+const ARCHITECTURE_IDS: &[&str] = &[
+    "conventional",
+    "b-isg",
+    "mild-c-isg",
+    "strong-c-isg",
+    "one-mode-evt",
+    "two-mode-evt",
+];
+
+impl VehicleDoc {
+    /// The document's fields and their allowed ranges.
+    pub const FIELDS: &'static [Field] = &[
+        Field::required("name", Kind::Text),
+        Field::required("architecture", Kind::Choice(ARCHITECTURE_IDS)),
+        Field::number("mass_kg", 300.0, 10000.0),
+        Field::number("frontal_area_m2", 0.5, 10.0),
+        Field::number("drag_coefficient", 0.1, 1.5),
+        Field::number("air_density_kg_per_m3", 0.5, 1.5),
+        Field::number("rolling_resistance_coefficient", 0.003, 0.05),
+        Field::number("tire_rolling_radius_m", 0.15, 0.6),
+        Field::number("tire_road_friction", 0.1, 1.5),
+        Field::number("wheelbase_m", 1.5, 5.0),
+        Field::number("cg_height_m", 0.2, 1.5),
+        Field::number("front_weight_fraction", 0.3, 0.8),
+        Field::number("wheels_inertia_kg_m2", 0.0, 20.0),
+        Field::number("accessory_power_w", 0.0, 5000.0),
+        Field::required("final_drive", Kind::Object(FinalDriveDoc::FIELDS)),
+        Field::required("engine", Kind::Object(EngineDoc::FIELDS)),
+        Field::required("cvt", Kind::Object(CvtDoc::FIELDS)),
+        Field::required("torque_converter", Kind::Object(TorqueConverterDoc::FIELDS)).nullable(),
+        Field::required("cold_start", Kind::Object(ColdStartDoc::FIELDS)),
+        Field::required("hybrid", Kind::Object(HybridDoc::FIELDS)).optional(),
+    ];
+
+    /// The allowed range of the numeric field at a dotted path, e.g.
+    /// `hybrid.battery.capacity_ah` (`None` if the path names no numeric field). Cross-field
+    /// rules (e.g. `soc_min < soc_max`) come on top; [`VehicleDoc::validation_errors`] applies both.
+    pub fn limit(path: &str) -> Option<Limit> {
+        limit_at(Self::FIELDS, path)
+    }
+}
+
+impl HybridDoc {
+    /// The hybrid section's fields and their allowed ranges.
+    pub const FIELDS: &'static [Field] = &[
+        Field::required("traction_machine", Kind::Object(ElectricMachineDoc::FIELDS)),
+        Field::required("generator", Kind::Object(ElectricMachineDoc::FIELDS)).optional(),
+        Field::number("machine_ratio", 0.2, 5.0),
+        Field::number("machine_coupling_efficiency", 0.5, 1.0),
+        Field::required("battery", Kind::Object(BatteryDoc::FIELDS)),
+        Field::required("evt", Kind::Object(EvtDoc::FIELDS)).optional(),
+        Field::required("control", Kind::Object(ControlDoc::FIELDS)),
+    ];
+}
+
+impl EvtDoc {
+    /// The EVT gear sets' fields and their allowed ranges (the number of sets is checked
+    /// against the architecture).
+    pub const FIELDS: &'static [Field] = &[
+        Field::required("ring_over_sun", Kind::Numbers(Limit::new(1.2, 5.0))),
+        Field::number("motor_reduction_ratio", 0.2, 10.0),
+        Field::number("gear_efficiency", 0.8, 1.0),
+    ];
+}
+
+impl ControlDoc {
+    /// The strategy's fields and their allowed ranges; on top, `soc_min + 0.01 <= soc_max` and
+    /// `soc_target`, `performance_soc` within `soc_min..=soc_max`.
+    pub const FIELDS: &'static [Field] = &[
+        Field::number("weight_engine", 0.0, 10.0),
+        Field::number("weight_machine", 0.0, 10.0),
+        Field::number("weight_transmission", 0.0, 10.0),
+        Field::number("weight_battery", 0.0, 10.0),
+        Field::number("weight_recharge_base_urban", 0.0, 10.0),
+        Field::number("weight_recharge_base_highway", 0.0, 10.0),
+        Field::number("weight_recharge_slope", -50.0, 50.0),
+        Field::number("soc_min", 0.05, 0.95),
+        Field::number("soc_max", 0.06, 0.98),
+        Field::number("soc_target", 0.05, 0.98),
+        Field::number("soc_initial", 0.05, 0.98),
+        Field::number("coast_lockup_speed_kph", 0.0, 120.0),
+        Field::number("performance_soc", 0.05, 0.98),
+    ];
+}
+
+impl FinalDriveDoc {
+    /// The final drive's fields and their allowed ranges.
+    pub const FIELDS: &'static [Field] = &[
+        Field::number("ratio", 1.0, 10.0),
+        Field::number("efficiency", 0.8, 1.0),
+    ];
+}
+
+impl EngineDoc {
+    /// The engine's fields and their allowed ranges; on top, idle speed + 100 rpm <= peak-power
+    /// speed, peak-torque speed + 100 rpm <= peak-power speed <= maximum speed, idle speed <=
+    /// fuel cut-off speed, and peak power <= peak torque x peak-power speed.
+    pub const FIELDS: &'static [Field] = &[
+        Field::required("base_map", Kind::Choice(&["FC_SI95"])),
+        Field::number("displacement_l", 0.5, 8.0),
+        Field::number("peak_power_w", 10e3, 400e3),
+        Field::number("peak_power_speed_rpm", 1100.0, 8000.0),
+        Field::number("peak_torque_nm", 30.0, 800.0),
+        Field::number("peak_torque_speed_rpm", 1000.0, 7000.0),
+        Field::number("idle_speed_rpm", 400.0, 1500.0),
+        Field::number("max_speed_rpm", 1100.0, 9000.0),
+        Field::number("inertia_kg_m2", 0.0, 2.0),
+        Field::number("torque_build_up_time_s", 0.0, 3.0),
+        Field::number("fuel_cut_off_min_speed_rpm", 400.0, 3000.0),
+    ];
+}
+
+impl CvtDoc {
+    /// The CVT's fields and their allowed ranges; on top, `min_ratio + 0.01 <= max_ratio` and
+    /// the schedule floor within the engine's idle..=peak-power speeds.
+    pub const FIELDS: &'static [Field] = &[
+        Field::number("min_ratio", 0.2, 2.0),
+        Field::number("max_ratio", 0.21, 6.0),
+        Field::number("schedule_floor_rpm", 400.0, 8000.0),
+        Field::number("schedule_floor_rise_rpm_per_kw", 0.0, 500.0),
+        Field::number("spin_loss_torque_nm", 0.0, 30.0),
+        Field::number("spin_loss_torque_nm_per_krpm", 0.0, 10.0),
+        Field::number("belt_loss_fraction", 0.0, 0.3),
+    ];
+}
+
+impl TorqueConverterDoc {
+    /// The torque converter's fields and their allowed ranges.
+    pub const FIELDS: &'static [Field] = &[
+        Field::number("stall_k_factor_rpm_per_sqrt_nm", 50.0, 400.0),
+        Field::number("stall_torque_ratio", 1.0, 3.5),
+        Field::number("coupling_speed_ratio", 0.5, 0.95),
+        Field::number("lockup_speed_kph", 0.0, 120.0),
+    ];
+}
+
+impl ColdStartDoc {
+    /// The cold-start model's fields and their allowed ranges.
+    pub const FIELDS: &'static [Field] = &[
+        Field::number("initial_fuel_penalty_fraction", 0.0, 2.0),
+        Field::number("warm_up_time_constant_s", 1.0, 2000.0),
+    ];
+}
+
+/// Cross-field rules, each checked only while neither field has a problem yet (its own range
+/// or an earlier rule), so that one bad value is reported once; each names both fields.
+struct Relations<'a> {
+    errors: &'a mut Vec<SimError>,
+}
+
+impl Relations<'_> {
+    fn valid(&self, field: &str) -> bool {
+        !self.errors.iter().any(|e| e.field() == Some(field))
+    }
+
+    /// `field` >= `base_field` + `gap`.
+    fn at_least(&mut self, field: &str, value: f64, base_field: &str, base: f64, gap: f64) {
+        if !(self.valid(field) && self.valid(base_field)) || value >= base + gap {
+            return;
+        }
+        let plus = if gap == 0.0 {
+            String::new()
+        } else {
+            format!(" + {}", fmt_number(gap))
+        };
+        let allowed = format!(
+            ">= {} (`{base_field}` {}{plus})",
+            fmt_number(base + gap),
+            fmt_number(base)
+        );
+        self.errors.push(SimError::invalid(field, value, allowed));
+    }
+
+    /// `field` <= `base_field`.
+    fn at_most(&mut self, field: &str, value: f64, base_field: &str, base: f64) {
+        if !(self.valid(field) && self.valid(base_field)) || value <= base {
+            return;
+        }
+        let allowed = format!("<= {} (`{base_field}`)", fmt_number(base));
+        self.errors.push(SimError::invalid(field, value, allowed));
     }
 }
 
 impl VehicleDoc {
-    /// Parses and validates a JSON document. Unknown keys, wrong types and out-of-range values
-    /// are errors that name the field.
+    /// Parses and validates a JSON document. Every problem is reported at once, each by its
+    /// full dotted path: a syntax error (with its line), missing, unknown and mistyped fields,
+    /// out-of-range values and broken cross-field rules. One problem is returned as itself,
+    /// several as a [`SimError::Document`].
     pub fn from_json(text: &str) -> Result<VehicleDoc> {
-        let doc: VehicleDoc = serde_json::from_str(text).map_err(|e| SimError::Parse {
+        let value: Value = serde_json::from_str(text).map_err(|e| SimError::Parse {
             what: "vehicle document".into(),
             line: Some(e.line()),
             message: e.to_string(),
         })?;
-        doc.validate()?;
-        Ok(doc)
+        Self::from_value(&value)
+    }
+
+    /// [`VehicleDoc::from_json`] for an already-parsed JSON value.
+    pub fn from_value(value: &Value) -> Result<VehicleDoc> {
+        let parse_error = |e: serde_json::Error| SimError::Parse {
+            what: "vehicle document".into(),
+            line: None,
+            message: e.to_string(),
+        };
+        match VehicleDoc::deserialize(value) {
+            Ok(doc) => doc.validate().map(|()| doc),
+            // The walk names every problem; serde's error only the first, without its path.
+            Err(e) => Err(SimError::from_errors(
+                "vehicle document",
+                schema::check(value, Self::FIELDS, "", Origin::Text),
+            )
+            // The tables and the types disagree (a defect): serde's message still helps.
+            .unwrap_or_else(|| parse_error(e))),
+        }
     }
 
     /// Serializes to pretty JSON.
@@ -235,218 +444,97 @@ impl VehicleDoc {
         serde_json::to_string_pretty(self).unwrap_or_default()
     }
 
-    /// Checks every field against its allowed range; returns the first problem found.
+    /// Checks every field against its allowed range and the cross-field rules; one problem is
+    /// returned as itself, several as a [`SimError::Document`] listing all.
     pub fn validate(&self) -> Result<()> {
-        match self.validation_errors().into_iter().next() {
+        match SimError::from_errors("vehicle document", self.validation_errors()) {
             Some(e) => Err(e),
             None => Ok(()),
         }
     }
 
-    /// Every out-of-range field, in document order.
+    /// Every problem: out-of-range fields in document order, then broken cross-field rules.
     pub fn validation_errors(&self) -> Vec<SimError> {
-        let mut e = Vec::new();
-        let c = &mut e;
-        check(c, "mass_kg", self.mass_kg, 300.0, 10000.0);
-        check(c, "frontal_area_m2", self.frontal_area_m2, 0.5, 10.0);
-        check(c, "drag_coefficient", self.drag_coefficient, 0.1, 1.5);
-        check(
-            c,
-            "air_density_kg_per_m3",
-            self.air_density_kg_per_m3,
-            0.5,
-            1.5,
-        );
-        check(
-            c,
-            "rolling_resistance_coefficient",
-            self.rolling_resistance_coefficient,
-            0.003,
-            0.05,
-        );
-        check(
-            c,
-            "tire_rolling_radius_m",
-            self.tire_rolling_radius_m,
-            0.15,
-            0.6,
-        );
-        check(c, "tire_road_friction", self.tire_road_friction, 0.1, 1.5);
-        check(c, "wheelbase_m", self.wheelbase_m, 1.5, 5.0);
-        check(c, "cg_height_m", self.cg_height_m, 0.2, 1.5);
-        check(
-            c,
-            "front_weight_fraction",
-            self.front_weight_fraction,
-            0.3,
-            0.8,
-        );
-        check(
-            c,
-            "wheels_inertia_kg_m2",
-            self.wheels_inertia_kg_m2,
-            0.0,
-            20.0,
-        );
-        check(c, "accessory_power_w", self.accessory_power_w, 0.0, 5000.0);
-        check(c, "final_drive.ratio", self.final_drive.ratio, 1.0, 10.0);
-        check(
-            c,
-            "final_drive.efficiency",
-            self.final_drive.efficiency,
-            0.8,
-            1.0,
-        );
+        let value = serde_json::to_value(self).unwrap_or(Value::Null);
+        let mut e = schema::check(&value, Self::FIELDS, "", Origin::Typed);
+        let mut r = Relations { errors: &mut e };
         let en = &self.engine;
-        if en.base_map != "FC_SI95" {
-            c.push(SimError::invalid(
-                "engine.base_map",
-                &en.base_map,
-                "FC_SI95",
-            ));
-        }
-        check(c, "engine.displacement_l", en.displacement_l, 0.5, 8.0);
-        check(c, "engine.peak_power_w", en.peak_power_w, 10e3, 400e3);
-        check(c, "engine.peak_torque_nm", en.peak_torque_nm, 30.0, 800.0);
-        check(
-            c,
-            "engine.peak_torque_speed_rpm",
-            en.peak_torque_speed_rpm,
-            1000.0,
-            7000.0,
-        );
-        check(
-            c,
+        r.at_least(
             "engine.peak_power_speed_rpm",
             en.peak_power_speed_rpm,
-            en.peak_torque_speed_rpm + 100.0,
-            8000.0,
+            "engine.idle_speed_rpm",
+            en.idle_speed_rpm,
+            100.0,
         );
-        check(c, "engine.idle_speed_rpm", en.idle_speed_rpm, 400.0, 1500.0);
-        check(
-            c,
+        r.at_least(
+            "engine.peak_power_speed_rpm",
+            en.peak_power_speed_rpm,
+            "engine.peak_torque_speed_rpm",
+            en.peak_torque_speed_rpm,
+            100.0,
+        );
+        r.at_least(
             "engine.max_speed_rpm",
             en.max_speed_rpm,
+            "engine.peak_power_speed_rpm",
             en.peak_power_speed_rpm,
-            9000.0,
-        );
-        check(c, "engine.inertia_kg_m2", en.inertia_kg_m2, 0.0, 2.0);
-        check(
-            c,
-            "engine.torque_build_up_time_s",
-            en.torque_build_up_time_s,
             0.0,
-            3.0,
         );
-        check(
-            c,
+        r.at_least(
             "engine.fuel_cut_off_min_speed_rpm",
             en.fuel_cut_off_min_speed_rpm,
+            "engine.idle_speed_rpm",
             en.idle_speed_rpm,
-            3000.0,
+            0.0,
         );
-        let t_peak_power =
-            en.peak_power_w / crate::units::rpm_to_rad_per_s(en.peak_power_speed_rpm);
-        if t_peak_power > en.peak_torque_nm {
-            c.push(SimError::invalid(
+        let power_limit =
+            en.peak_torque_nm * crate::units::rpm_to_rad_per_s(en.peak_power_speed_rpm);
+        if r.valid("engine.peak_power_w")
+            && r.valid("engine.peak_torque_nm")
+            && r.valid("engine.peak_power_speed_rpm")
+            && en.peak_power_w > power_limit
+        {
+            r.errors.push(SimError::invalid(
                 "engine.peak_power_w",
                 en.peak_power_w,
                 format!(
-                    "at most peak_torque_nm x peak_power_speed = {:.0} W",
-                    en.peak_torque_nm * crate::units::rpm_to_rad_per_s(en.peak_power_speed_rpm)
+                    "<= {} W (`engine.peak_torque_nm` {} x `engine.peak_power_speed_rpm` {} \
+                     in rad/s)",
+                    fmt_number(power_limit.floor()),
+                    fmt_number(en.peak_torque_nm),
+                    fmt_number(en.peak_power_speed_rpm)
                 ),
             ));
         }
         let cv = &self.cvt;
-        check(c, "cvt.min_ratio", cv.min_ratio, 0.2, 2.0);
-        check(
-            c,
+        r.at_least(
             "cvt.max_ratio",
             cv.max_ratio,
-            cv.min_ratio.max(0.2) + 0.01,
-            6.0,
+            "cvt.min_ratio",
+            cv.min_ratio,
+            0.01,
         );
-        check(
-            c,
+        r.at_least(
             "cvt.schedule_floor_rpm",
             cv.schedule_floor_rpm,
+            "engine.idle_speed_rpm",
             en.idle_speed_rpm,
+            0.0,
+        );
+        r.at_most(
+            "cvt.schedule_floor_rpm",
+            cv.schedule_floor_rpm,
+            "engine.peak_power_speed_rpm",
             en.peak_power_speed_rpm,
-        );
-        check(
-            c,
-            "cvt.schedule_floor_rise_rpm_per_kw",
-            cv.schedule_floor_rise_rpm_per_kw,
-            0.0,
-            500.0,
-        );
-        check(
-            c,
-            "cvt.spin_loss_torque_nm",
-            cv.spin_loss_torque_nm,
-            0.0,
-            30.0,
-        );
-        check(
-            c,
-            "cvt.spin_loss_torque_nm_per_krpm",
-            cv.spin_loss_torque_nm_per_krpm,
-            0.0,
-            10.0,
-        );
-        check(c, "cvt.belt_loss_fraction", cv.belt_loss_fraction, 0.0, 0.3);
-        if let Some(tc) = &self.torque_converter {
-            check(
-                c,
-                "torque_converter.stall_k_factor_rpm_per_sqrt_nm",
-                tc.stall_k_factor_rpm_per_sqrt_nm,
-                50.0,
-                400.0,
-            );
-            check(
-                c,
-                "torque_converter.stall_torque_ratio",
-                tc.stall_torque_ratio,
-                1.0,
-                3.5,
-            );
-            check(
-                c,
-                "torque_converter.coupling_speed_ratio",
-                tc.coupling_speed_ratio,
-                0.5,
-                0.95,
-            );
-            check(
-                c,
-                "torque_converter.lockup_speed_kph",
-                tc.lockup_speed_kph,
-                0.0,
-                120.0,
-            );
-        }
-        check(
-            c,
-            "cold_start.initial_fuel_penalty_fraction",
-            self.cold_start.initial_fuel_penalty_fraction,
-            0.0,
-            2.0,
-        );
-        check(
-            c,
-            "cold_start.warm_up_time_constant_s",
-            self.cold_start.warm_up_time_constant_s,
-            1.0,
-            2000.0,
         );
         let needs_hybrid = self.architecture != ArchId::Conventional;
         match (&self.hybrid, needs_hybrid) {
-            (None, true) => c.push(SimError::invalid(
+            (None, true) => r.errors.push(SimError::invalid(
                 "hybrid",
                 "null",
                 format!("a hybrid section for architecture `{}`", self.architecture),
             )),
-            (Some(_), false) => c.push(SimError::invalid(
+            (Some(_), false) => r.errors.push(SimError::invalid(
                 "hybrid",
                 "present",
                 "absent for the conventional architecture",
@@ -454,130 +542,95 @@ impl VehicleDoc {
             _ => {}
         }
         if let Some(h) = &self.hybrid {
-            c.extend(h.traction_machine.validate("hybrid.traction_machine"));
-            if let Some(g) = &h.generator {
-                c.extend(g.validate("hybrid.generator"));
-            }
-            c.extend(h.battery.validate("hybrid.battery"));
-            check(c, "hybrid.machine_ratio", h.machine_ratio, 0.2, 5.0);
-            check(
-                c,
-                "hybrid.machine_coupling_efficiency",
-                h.machine_coupling_efficiency,
-                0.5,
-                1.0,
-            );
-            let evt_arch = self.architecture.is_evt();
-            match (&h.evt, evt_arch) {
-                (None, true) => c.push(SimError::invalid(
-                    "hybrid.evt",
-                    "null",
-                    "gear sets for an EVT",
-                )),
-                (Some(_), false) => c.push(SimError::invalid(
-                    "hybrid.evt",
-                    "present",
-                    "absent for a parallel hybrid",
-                )),
-                (Some(evt), true) => {
-                    let need = if self.architecture == ArchId::OneModeEvt {
-                        1
-                    } else {
-                        2
-                    };
-                    if evt.ring_over_sun.len() != need {
-                        c.push(SimError::invalid(
-                            "hybrid.evt.ring_over_sun",
-                            format!("{} gear sets", evt.ring_over_sun.len()),
-                            format!("exactly {need}"),
-                        ));
-                    }
-                    for (i, r) in evt.ring_over_sun.iter().enumerate() {
-                        check(c, &format!("hybrid.evt.ring_over_sun[{i}]"), *r, 1.2, 5.0);
-                    }
-                    check(
-                        c,
-                        "hybrid.evt.motor_reduction_ratio",
-                        evt.motor_reduction_ratio,
-                        0.2,
-                        10.0,
-                    );
-                    check(
-                        c,
-                        "hybrid.evt.gear_efficiency",
-                        evt.gear_efficiency,
-                        0.8,
-                        1.0,
-                    );
-                    if h.generator.is_none() {
-                        c.push(SimError::invalid(
-                            "hybrid.generator",
-                            "null",
-                            "a second machine (MG1) for an EVT",
-                        ));
-                    }
-                }
-                (None, false) => {}
-            }
-            if !evt_arch && h.generator.is_some() {
-                c.push(SimError::invalid(
-                    "hybrid.generator",
-                    "present",
-                    "absent for a single-machine hybrid",
-                ));
-            }
-            let k = &h.control;
-            for (name, v) in [
-                ("weight_engine", k.weight_engine),
-                ("weight_machine", k.weight_machine),
-                ("weight_transmission", k.weight_transmission),
-                ("weight_battery", k.weight_battery),
-                ("weight_recharge_base_urban", k.weight_recharge_base_urban),
-                (
-                    "weight_recharge_base_highway",
-                    k.weight_recharge_base_highway,
-                ),
-            ] {
-                check(c, &format!("hybrid.control.{name}"), v, 0.0, 10.0);
-            }
-            check(
-                c,
-                "hybrid.control.weight_recharge_slope",
-                k.weight_recharge_slope,
-                -50.0,
-                50.0,
-            );
-            check(c, "hybrid.control.soc_min", k.soc_min, 0.05, 0.95);
-            check(
-                c,
-                "hybrid.control.soc_max",
-                k.soc_max,
-                k.soc_min + 0.01,
-                0.98,
-            );
-            check(
-                c,
-                "hybrid.control.soc_target",
-                k.soc_target,
-                k.soc_min,
-                k.soc_max,
-            );
-            check(c, "hybrid.control.soc_initial", k.soc_initial, 0.05, 0.98);
-            check(
-                c,
-                "hybrid.control.coast_lockup_speed_kph",
-                k.coast_lockup_speed_kph,
-                0.0,
-                120.0,
-            );
-            check(
-                c,
-                "hybrid.control.performance_soc",
-                k.performance_soc,
-                k.soc_min,
-                k.soc_max,
-            );
+            self.hybrid_relations(h, &mut r);
         }
         e
+    }
+
+    fn hybrid_relations(&self, h: &HybridDoc, r: &mut Relations<'_>) {
+        let evt_arch = self.architecture.is_evt();
+        match (&h.evt, evt_arch) {
+            (None, true) => r.errors.push(SimError::invalid(
+                "hybrid.evt",
+                "null",
+                "gear sets for an EVT",
+            )),
+            (Some(_), false) => r.errors.push(SimError::invalid(
+                "hybrid.evt",
+                "present",
+                "absent for a parallel hybrid",
+            )),
+            (Some(evt), true) => {
+                let need = if self.architecture == ArchId::OneModeEvt {
+                    1
+                } else {
+                    2
+                };
+                if evt.ring_over_sun.len() != need {
+                    r.errors.push(SimError::invalid(
+                        "hybrid.evt.ring_over_sun",
+                        format!("{} gear sets", evt.ring_over_sun.len()),
+                        format!("exactly {need} for `architecture` {}", self.architecture),
+                    ));
+                }
+            }
+            (None, false) => {}
+        }
+        match (&h.generator, evt_arch) {
+            (None, true) => r.errors.push(SimError::invalid(
+                "hybrid.generator",
+                "null",
+                "a second machine (MG1) for an EVT",
+            )),
+            (Some(_), false) => r.errors.push(SimError::invalid(
+                "hybrid.generator",
+                "present",
+                "absent for a single-machine hybrid",
+            )),
+            _ => {}
+        }
+        let k = &h.control;
+        r.at_least(
+            "hybrid.control.soc_max",
+            k.soc_max,
+            "hybrid.control.soc_min",
+            k.soc_min,
+            0.01,
+        );
+        for (field, value) in [
+            ("hybrid.control.soc_target", k.soc_target),
+            ("hybrid.control.performance_soc", k.performance_soc),
+        ] {
+            r.at_least(field, value, "hybrid.control.soc_min", k.soc_min, 0.0);
+            r.at_most(field, value, "hybrid.control.soc_max", k.soc_max);
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_architecture_ids_are_arch_ids() {
+        let ids: Vec<&str> = ArchId::ALL.iter().map(|a| a.as_str()).collect();
+        assert_eq!(ids, ARCHITECTURE_IDS);
+    }
+
+    #[test]
+    fn limits_are_found_by_path() {
+        assert_eq!(
+            VehicleDoc::limit("mass_kg"),
+            Some(Limit::new(300.0, 10000.0))
+        );
+        assert_eq!(
+            VehicleDoc::limit("hybrid.battery.capacity_ah"),
+            Some(Limit::new(0.5, 500.0))
+        );
+        assert_eq!(
+            VehicleDoc::limit("hybrid.generator.rated_speed_rpm"),
+            Some(Limit::new(1000.0, 30000.0))
+        );
+        assert_eq!(VehicleDoc::limit("engine.base_map"), None);
     }
 }

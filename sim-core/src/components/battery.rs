@@ -73,8 +73,7 @@ const DATA_TEMPERATURE_C: f64 = 25.0;
 #[derive(Serialize, Deserialize, Clone, Debug, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct BatteryDoc {
-    /// Base map (default Li-ion).
-    #[serde(default)]
+    /// Base map (required: the Li-ion cell and the NiMH module differ threefold in resistance).
     pub chemistry: Chemistry,
     /// Nominal voltage, V.
     pub nominal_voltage_v: f64,
@@ -86,38 +85,22 @@ pub struct BatteryDoc {
     pub max_discharge_power_w: f64,
 }
 
-use crate::error::check_prefixed as check;
+use crate::vehicle::{Field, Kind, Origin};
 
 impl BatteryDoc {
+    /// The pack's fields and their allowed ranges.
+    pub const FIELDS: &'static [Field] = &[
+        Field::required("chemistry", Kind::Choice(&["nimh", "li-ion"])),
+        Field::number("nominal_voltage_v", 6.0, 1000.0),
+        Field::number("capacity_ah", 0.5, 500.0),
+        Field::number("max_charge_power_w", 100.0, 500_000.0),
+        Field::number("max_discharge_power_w", 100.0, 500_000.0),
+    ];
+
     /// Every out-of-range field, named `{prefix}.{field}` (just `{field}` for an empty prefix).
     pub fn validate(&self, prefix: &str) -> Vec<SimError> {
-        let mut e = Vec::new();
-        check(
-            &mut e,
-            prefix,
-            "nominal_voltage_v",
-            self.nominal_voltage_v,
-            6.0,
-            1000.0,
-        );
-        check(&mut e, prefix, "capacity_ah", self.capacity_ah, 0.5, 500.0);
-        check(
-            &mut e,
-            prefix,
-            "max_charge_power_w",
-            self.max_charge_power_w,
-            100.0,
-            500_000.0,
-        );
-        check(
-            &mut e,
-            prefix,
-            "max_discharge_power_w",
-            self.max_discharge_power_w,
-            100.0,
-            500_000.0,
-        );
-        e
+        let value = serde_json::to_value(self).unwrap_or(serde_json::Value::Null);
+        crate::vehicle::check(&value, Self::FIELDS, prefix, Origin::Typed)
     }
 }
 

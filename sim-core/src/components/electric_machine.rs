@@ -99,14 +99,31 @@ pub struct ElectricMachineDoc {
     pub base_speed_ratio: f64,
     /// Rotor inertia, kg·m².
     pub rotor_inertia_kg_m2: f64,
-    /// How the loss map follows the rating (default `advisor`).
-    #[serde(default)]
+    /// How the loss map follows the rating (`advisor` in the presets; required).
     pub loss_scaling: LossScaling,
 }
 
-use crate::error::check_prefixed as check;
+use crate::vehicle::{Field, Kind, Limit, Origin};
 
 impl ElectricMachineDoc {
+    /// Allowed rated torque, N·m (also the bounds of a sizing range).
+    pub const RATED_TORQUE_NM: Limit = Limit::new(1.0, 1000.0);
+    /// Allowed rated speed, rpm (also the bounds of a sizing range).
+    pub const RATED_SPEED_RPM: Limit = Limit::new(1000.0, 30000.0);
+
+    /// The machine's fields and their allowed ranges.
+    pub const FIELDS: &'static [Field] = &[
+        Field::required(
+            "machine_type",
+            Kind::Choice(&["induction", "permanent-magnet"]),
+        ),
+        Field::required("rated_torque_nm", Kind::Number(Self::RATED_TORQUE_NM)),
+        Field::required("rated_speed_rpm", Kind::Number(Self::RATED_SPEED_RPM)),
+        Field::number("base_speed_ratio", 1.0, 30.0),
+        Field::number("rotor_inertia_kg_m2", 0.0, 1.0),
+        Field::required("loss_scaling", Kind::Choice(&["advisor", "torque-only"])),
+    ];
+
     /// Rated power, W: rated torque times rated speed over the base-speed ratio k.
     pub fn rated_power_w(&self) -> f64 {
         self.rated_torque_nm * rpm_to_rad_per_s(self.rated_speed_rpm) / self.base_speed_ratio
@@ -114,40 +131,8 @@ impl ElectricMachineDoc {
 
     /// Every out-of-range field, named `{prefix}.{field}` (just `{field}` for an empty prefix).
     pub fn validate(&self, prefix: &str) -> Vec<SimError> {
-        let mut e = Vec::new();
-        check(
-            &mut e,
-            prefix,
-            "rated_torque_nm",
-            self.rated_torque_nm,
-            1.0,
-            1000.0,
-        );
-        check(
-            &mut e,
-            prefix,
-            "rated_speed_rpm",
-            self.rated_speed_rpm,
-            1000.0,
-            30000.0,
-        );
-        check(
-            &mut e,
-            prefix,
-            "base_speed_ratio",
-            self.base_speed_ratio,
-            1.0,
-            30.0,
-        );
-        check(
-            &mut e,
-            prefix,
-            "rotor_inertia_kg_m2",
-            self.rotor_inertia_kg_m2,
-            0.0,
-            1.0,
-        );
-        e
+        let value = serde_json::to_value(self).unwrap_or(serde_json::Value::Null);
+        crate::vehicle::check(&value, Self::FIELDS, prefix, Origin::Typed)
     }
 }
 

@@ -146,8 +146,14 @@ pub struct SizingProblem {
     pub pareto: ParetoSearch,
 }
 
-/// Largest grid accepted (points per axis).
-pub const MAX_GRID: usize = 60;
+/// Largest grid accepted, points per axis; the server, the command line and the web page use
+/// this one value. 40 × 40 = 1600 designs is about a minute of both cores of the reference
+/// machine, as long as one job should hold the pool.
+pub const MAX_GRID: usize = 40;
+
+/// Largest Nelder-Mead budget accepted, iterations (the server, the command line and the web
+/// page use this one value).
+pub const MAX_REFINE_ITERATIONS: u64 = 100;
 
 impl SizingProblem {
     /// The default problem for an architecture's preset: bounds around its baseline machine
@@ -198,8 +204,11 @@ impl SizingProblem {
             }
             Ok(())
         };
-        range("torque_nm", self.torque_nm, 1.0, 1000.0)?;
-        range("speed_rpm", self.speed_rpm, 1000.0, 30000.0)?;
+        // A sizing range stays within what a machine document accepts.
+        use crate::components::electric_machine::ElectricMachineDoc as Machine;
+        let (t, n) = (Machine::RATED_TORQUE_NM, Machine::RATED_SPEED_RPM);
+        range("torque_nm", self.torque_nm, t.min, t.max)?;
+        range("speed_rpm", self.speed_rpm, n.min, n.max)?;
         for (i, g) in self.grid.iter().enumerate() {
             if *g < 2 || *g > MAX_GRID {
                 return Err(SimError::invalid(
@@ -217,11 +226,11 @@ impl SizingProblem {
             ));
         }
         self.pareto.validate()?;
-        if self.refine_iterations > 200 {
+        if self.refine_iterations > MAX_REFINE_ITERATIONS {
             return Err(SimError::invalid(
                 "refine_iterations",
                 self.refine_iterations,
-                "0..=200",
+                format!("0..={MAX_REFINE_ITERATIONS}"),
             ));
         }
         Ok(())

@@ -2,6 +2,7 @@
 //! document, its label, unit, input attributes and the document field its errors name.
 
 use super::units::Units;
+use sim_core::vehicle::Limit;
 use sim_core::{ArchId, VehicleDoc};
 
 /// An editable parameter.
@@ -252,6 +253,17 @@ impl Param {
         }
     }
 
+    /// The allowed range in the stored unit (kW for powers), read from sim-core's document
+    /// tables, the one home of every limit (cross-field rules such as the SOC window come on
+    /// top and are reported by validation).
+    pub fn limit(self) -> Option<Limit> {
+        let l = VehicleDoc::limit(self.field())?;
+        Some(match self {
+            Param::MaxCharge | Param::MaxDischarge => Limit::new(l.min / 1000.0, l.max / 1000.0),
+            _ => l,
+        })
+    }
+
     /// Its value in a document, in the stored unit (kW for powers, kg, N·m, rpm, A·h, 1).
     pub fn get(self, doc: &VehicleDoc) -> Option<f64> {
         if self == Param::Mass {
@@ -351,6 +363,27 @@ mod tests {
             assert!((back - (v * 1.1 + 0.01)).abs() < 1e-9, "{p:?}");
             assert_eq!(Param::from_key(p.key()), Some(p));
         }
+    }
+
+    #[test]
+    fn every_parameter_has_sim_cores_limit_and_its_bounds_are_what_validation_accepts() {
+        for p in Param::ALL {
+            let l = p.limit().expect("every parameter has a limit");
+            for (v, ok) in [(l.min, true), (l.max, true), (l.max * 1.01 + 1.0, false)] {
+                let mut d = preset(ArchId::TwoModeEvt).expect("preset");
+                p.set(&mut d, v);
+                let named = d
+                    .validation_errors()
+                    .iter()
+                    .any(|e| e.field() == Some(p.field()));
+                assert_eq!(!named, ok, "{p:?} = {v}");
+            }
+        }
+        assert_eq!(
+            Param::MaxCharge.limit(),
+            Some(Limit::new(0.1, 500.0)),
+            "kW as stored"
+        );
     }
 
     #[test]

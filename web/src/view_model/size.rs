@@ -64,8 +64,8 @@ pub fn sizable() -> Vec<ArchId> {
         .collect()
 }
 
-/// Largest grid points per axis the server accepts.
-pub const MAX_GRID: usize = 40;
+/// Largest grid points per axis the server accepts (sim-core's one value).
+pub use sim_core::optimize::MAX_GRID;
 
 impl SizeForm {
     /// The defaults of `arch`: bounds around its baseline machine, a 12 × 12 grid, the paper's
