@@ -532,3 +532,119 @@ fn motor_flags_fail_for_the_conventional_and_for_bad_values() {
     ]));
     assert!(stderr.contains("rated_torque_nm"), "{stderr}");
 }
+
+/// Was: only serde's first problem, e.g. "missing field `torque_converter` at line 57 column 1",
+/// and a missing `torque_converter` was silently read as "no converter".
+#[test]
+fn a_vehicle_file_with_several_problems_lists_each_by_its_path() {
+    let out = hevlab(&["preset", "--arch", "strong-c-isg"]);
+    let mut doc: Value = serde_json::from_slice(&out.stdout).expect("preset is JSON");
+    doc["mass_kg"] = Value::from(-5.0);
+    doc["engine"]["power_kw"] = Value::from(100);
+    let object = doc.as_object_mut().expect("an object");
+    object.remove("torque_converter");
+    doc["hybrid"]["battery"]
+        .as_object_mut()
+        .expect("battery")
+        .remove("capacity_ah");
+    doc["hybrid"]["control"]["soc_target"] = Value::from(1.5);
+    let path = temp_file("several-problems.json", &doc.to_string());
+    let stderr = stderr_of_failure(&hevlab(&[
+        "performance",
+        "--vehicle",
+        &path.to_string_lossy(),
+    ]));
+    let _ = std::fs::remove_file(&path);
+    assert!(stderr.contains("vehicle document: 5 problems"), "{stderr}");
+    for line in [
+        "  - invalid value for `mass_kg`: -5 (allowed: 300..=10000)",
+        "  - unknown field `engine.power_kw` (known: base_map,",
+        "  - missing field `torque_converter` (expected an object or null)",
+        "  - missing field `hybrid.battery.capacity_ah` (expected a number in 0.5..=500)",
+        "  - invalid value for `hybrid.control.soc_target`: 1.5 (allowed: 0.05..=0.98)",
+    ] {
+        assert!(stderr.contains(line), "{line}\n{stderr}");
+    }
+}
+
+#[test]
+fn a_cross_field_error_names_both_fields() {
+    let out = hevlab(&["preset", "--arch", "conventional"]);
+    let mut doc: Value = serde_json::from_slice(&out.stdout).expect("preset is JSON");
+    doc["cvt"]["max_ratio"] = Value::from(0.3);
+    doc["cvt"]["min_ratio"] = Value::from(0.3);
+    let path = temp_file("cross-field.json", &doc.to_string());
+    let stderr = stderr_of_failure(&hevlab(&[
+        "performance",
+        "--vehicle",
+        &path.to_string_lossy(),
+    ]));
+    let _ = std::fs::remove_file(&path);
+    assert!(
+        stderr.contains(
+            "invalid value for `cvt.max_ratio`: 0.3 (allowed: >= 0.31 (`cvt.min_ratio` 0.3 + 0.01))"
+        ),
+        "{stderr}"
+    );
+}
+
+/// `hevlab preset` output of every architecture is a file the CLI accepts unchanged.
+#[test]
+fn every_preset_round_trips_through_a_vehicle_file() {
+    let cycle = temp_file(
+        "round-trip.csv",
+        "time_s,speed_kph\n0,0\n10,36\n20,36\n30,0\n",
+    );
+    for arch in [
+        "conventional",
+        "b-isg",
+        "mild-c-isg",
+        "strong-c-isg",
+        "one-mode-evt",
+        "two-mode-evt",
+    ] {
+        let out = hevlab(&["preset", "--arch", arch]);
+        assert!(out.status.success(), "{arch}");
+        let text = String::from_utf8_lossy(&out.stdout).into_owned();
+        let doc: Value = serde_json::from_str(&text).expect("preset is JSON");
+        assert!(doc.get("torque_converter").is_some(), "{arch}: explicit");
+        let path = temp_file(&format!("round-trip-{arch}.json"), &text);
+        let summary = stdout_json(&hevlab(&[
+            "simulate",
+            "--vehicle",
+            &path.to_string_lossy(),
+            "--cycle-file",
+            &cycle.to_string_lossy(),
+            "--json",
+        ]));
+        let _ = std::fs::remove_file(&path);
+        assert!(
+            summary["distance_km"].as_f64().is_some_and(|d| d > 0.1),
+            "{arch}: {summary}"
+        );
+    }
+    let _ = std::fs::remove_file(cycle);
+}
+
+/// Was: a 10^6 s gap between two rows drove the one-mode EVT 6944 km on no fuel to SOC -3.2.
+#[test]
+fn a_cycle_file_with_a_long_gap_is_refused_with_its_line() {
+    let cycle = temp_file(
+        "gap.csv",
+        "time_s,speed_kph\n0,0\n1,25\n1000001,25\n1000002,0\n",
+    );
+    let stderr = stderr_of_failure(&hevlab(&[
+        "simulate",
+        "--arch",
+        "one-mode-evt",
+        "--cycle-file",
+        &cycle.to_string_lossy(),
+    ]));
+    let _ = std::fs::remove_file(cycle);
+    assert!(
+        stderr.contains(
+            "line 4: time step of 1000000 s from 1 s (line 3) to 1000001 s is over the 10 s limit"
+        ),
+        "{stderr}"
+    );
+}

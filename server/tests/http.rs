@@ -778,3 +778,92 @@ async fn the_openapi_document_and_its_page_are_served() {
         "no external assets"
     );
 }
+
+/// Every problem of the vehicle overrides is in `errors`; the first is also at the top level.
+#[tokio::test]
+async fn a_vehicle_with_several_problems_is_422_listing_each() {
+    let request = json!({"arch": "strong-c-isg", "cycle": "udds", "vehicle": {
+        "mass_kg": -5,
+        "engine": {"power_kw": 1},
+        "cvt": {"min_ratio": 0.5, "max_ratio": 0.505},
+        "hybrid": {"battery": {"chemistry": null}}
+    }});
+    let (status, body) = post_json("/api/simulate", request.to_string()).await;
+    assert_eq!(status, StatusCode::UNPROCESSABLE_ENTITY);
+    let error = &body["error"];
+    // The first problem, as before (the unknown key comes first).
+    assert_eq!(error["kind"], "unknown_field", "{error}");
+    assert_eq!(error["field"], "engine.power_kw");
+    let errors = error["errors"].as_array().expect("errors array");
+    let listed: Vec<(&str, &str)> = errors
+        .iter()
+        .map(|e| {
+            (
+                e["kind"].as_str().unwrap_or(""),
+                e["field"].as_str().unwrap_or(""),
+            )
+        })
+        .collect();
+    assert_eq!(
+        listed,
+        [
+            ("unknown_field", "engine.power_kw"),
+            ("invalid_field", "mass_kg"),
+            ("invalid_field", "hybrid.battery.chemistry"),
+        ],
+        "{error}"
+    );
+    assert_eq!(errors[1]["value"], "-5");
+    assert_eq!(errors[1]["allowed"], "300..=10000");
+    assert_eq!(errors[2]["allowed"], "one of `nimh`, `li-ion`");
+    assert!(errors.iter().all(|e| e.get("errors").is_none()), "{error}");
+}
+
+/// A cross-field rule names both fields; it shows once the other problems are fixed.
+#[tokio::test]
+async fn a_cross_field_error_names_both_fields() {
+    let request = json!({"arch": "conventional", "cycle": "udds", "vehicle": {
+        "cvt": {"min_ratio": 0.5, "max_ratio": 0.505}
+    }});
+    let (status, body) = post_json("/api/simulate", request.to_string()).await;
+    assert_eq!(status, StatusCode::UNPROCESSABLE_ENTITY);
+    let error = &body["error"];
+    assert_eq!(error["field"], "cvt.max_ratio", "{error}");
+    assert_eq!(error["allowed"], ">= 0.51 (`cvt.min_ratio` 0.5 + 0.01)");
+    assert_eq!(error["errors"].as_array().map(Vec::len), Some(1));
+}
+
+/// `torque_converter: null` is the explicit way to drop the converter.
+#[tokio::test]
+async fn a_null_torque_converter_override_is_accepted_and_changes_the_result() {
+    let with = json!({"arch": "conventional", "cycle": "udds"});
+    let without =
+        json!({"arch": "conventional", "cycle": "udds", "vehicle": {"torque_converter": null}});
+    let (s1, with) = post_json("/api/simulate", with.to_string()).await;
+    let (s2, without) = post_json("/api/simulate", without.to_string()).await;
+    assert_eq!((s1, s2), (StatusCode::OK, StatusCode::OK), "{without}");
+    assert!(
+        without["fuel_g"].as_f64() < with["fuel_g"].as_f64(),
+        "{with} vs {without}"
+    );
+}
+
+#[tokio::test]
+async fn an_optimize_job_with_vehicle_problems_lists_them() {
+    let state = held_state("vehicle-problems", 4);
+    let body = json!({"arch": "b-isg", "vehicle": {"mass_kg": -5, "hybrid": {"battery": {
+        "capacity_ah": 0}}}});
+    let (status, error) = error_of(&state, json_request("POST", "/optimize", &body)).await;
+    assert_eq!(status, StatusCode::UNPROCESSABLE_ENTITY);
+    assert_eq!(error["field"], "mass_kg", "{error}");
+    let fields: Vec<_> = error["errors"]
+        .as_array()
+        .expect("errors")
+        .iter()
+        .map(|e| e["field"].clone())
+        .collect();
+    assert_eq!(
+        fields,
+        [json!("mass_kg"), json!("hybrid.battery.capacity_ah")]
+    );
+}
