@@ -417,7 +417,18 @@ impl VehicleDoc {
             line: Some(e.line()),
             message: e.to_string(),
         })?;
-        Self::from_value(&value)
+        // A key given twice would silently take its last value.
+        let mut errors: Vec<SimError> = schema::duplicate_keys(text)
+            .into_iter()
+            .map(|field| SimError::invalid(field, "given more than once", "one value per key"))
+            .collect();
+        match Self::from_value(&value) {
+            Ok(doc) if errors.is_empty() => return Ok(doc),
+            Ok(_) => {}
+            Err(e) => errors.extend(e.errors().iter().cloned()),
+        }
+        Err(SimError::from_errors("vehicle document", errors)
+            .unwrap_or_else(|| SimError::invalid("(document)", "invalid", "a vehicle document")))
     }
 
     /// [`VehicleDoc::from_json`] for an already-parsed JSON value.

@@ -101,6 +101,22 @@ fn every_problem_of_a_document_is_reported_at_once() {
     );
 }
 
+/// A key given twice is an error (serde_json's value would keep the last one silently).
+#[test]
+fn a_key_given_twice_is_named() {
+    let text = preset(ArchId::Conventional).unwrap().to_json().replacen(
+        "\"mass_kg\":",
+        "\"mass_kg\": 2000.0, \"mass_kg\":",
+        1,
+    );
+    assert!(text.matches("mass_kg").count() == 2, "{text}");
+    let e = VehicleDoc::from_json(&text).unwrap_err();
+    assert_eq!(
+        e.to_string(),
+        "invalid value for `mass_kg`: given more than once (allowed: one value per key)"
+    );
+}
+
 /// Was: a missing `torque_converter` removed the converter (serde reads a missing `Option` as
 /// `None`): the conventional vehicle's urban economy went from 24.8 to 28.0 mpg.
 #[test]

@@ -277,10 +277,109 @@ fn check_number(value: &Value, limit: Limit, at: &str, origin: Origin, errors: &
     }
 }
 
+/// Every key that occurs more than once in one object of the JSON `text`, as dotted paths
+/// (serde_json's `Value` silently keeps the last one). Text that is not JSON gives an empty
+/// list; the caller reports the syntax error.
+pub fn duplicate_keys(text: &str) -> Vec<String> {
+    let mut out = Vec::new();
+    let mut de = serde_json::Deserializer::from_str(text);
+    let seed = Duplicates {
+        path: String::new(),
+        out: &mut out,
+    };
+    if serde::de::DeserializeSeed::deserialize(seed, &mut de).is_err() {
+        return Vec::new();
+    }
+    out
+}
+
+/// Walks any JSON value, recording repeated keys by path.
+struct Duplicates<'a> {
+    path: String,
+    out: &'a mut Vec<String>,
+}
+
+impl<'de> serde::de::DeserializeSeed<'de> for Duplicates<'_> {
+    type Value = ();
+
+    fn deserialize<D: serde::Deserializer<'de>>(self, d: D) -> Result<(), D::Error> {
+        d.deserialize_any(self)
+    }
+}
+
+impl<'de> serde::de::Visitor<'de> for Duplicates<'_> {
+    type Value = ();
+
+    fn expecting(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str("any JSON value")
+    }
+
+    fn visit_bool<E>(self, _: bool) -> Result<(), E> {
+        Ok(())
+    }
+
+    fn visit_i64<E>(self, _: i64) -> Result<(), E> {
+        Ok(())
+    }
+
+    fn visit_u64<E>(self, _: u64) -> Result<(), E> {
+        Ok(())
+    }
+
+    fn visit_f64<E>(self, _: f64) -> Result<(), E> {
+        Ok(())
+    }
+
+    fn visit_str<E>(self, _: &str) -> Result<(), E> {
+        Ok(())
+    }
+
+    fn visit_unit<E>(self) -> Result<(), E> {
+        Ok(())
+    }
+
+    fn visit_seq<A: serde::de::SeqAccess<'de>>(self, mut seq: A) -> Result<(), A::Error> {
+        let mut i = 0;
+        loop {
+            let seed = Duplicates {
+                path: format!("{}[{i}]", self.path),
+                out: &mut *self.out,
+            };
+            if seq.next_element_seed(seed)?.is_none() {
+                return Ok(());
+            }
+            i += 1;
+        }
+    }
+
+    fn visit_map<A: serde::de::MapAccess<'de>>(self, mut map: A) -> Result<(), A::Error> {
+        let mut seen = std::collections::HashSet::new();
+        while let Some(key) = map.next_key::<String>()? {
+            let path = join(&self.path, &key);
+            if !seen.insert(key) && !self.out.contains(&path) {
+                self.out.push(path.clone());
+            }
+            map.next_value_seed(Duplicates {
+                path,
+                out: &mut *self.out,
+            })?;
+        }
+        Ok(())
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
     use serde_json::json;
+
+    #[test]
+    fn repeated_keys_are_found_by_path() {
+        let text = r#"{"a": 1, "b": {"c": [{"d": 1, "d": 2}], "e": 0, "e": 1, "e": 2}, "a": 3}"#;
+        assert_eq!(duplicate_keys(text), ["b.c[0].d", "b.e", "a"]);
+        assert_eq!(duplicate_keys(r#"{"a": 1, "b": 2}"#), Vec::<String>::new());
+        assert_eq!(duplicate_keys("{"), Vec::<String>::new());
+    }
 
     const INNER: &[Field] = &[
         Field::number("capacity_ah", 0.5, 500.0),
