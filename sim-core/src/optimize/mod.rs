@@ -155,6 +155,9 @@ pub const MAX_GRID: usize = 40;
 /// page use this one value).
 pub const MAX_REFINE_ITERATIONS: u64 = 100;
 
+/// Allowed vehicle mass added per kW of machine rating, kg/kW (the web page uses this one value).
+pub const MASS_KG_PER_KW: crate::vehicle::Limit = crate::vehicle::Limit::new(0.0, 20.0);
+
 impl SizingProblem {
     /// The default problem for an architecture's preset: bounds around its baseline machine
     /// (0.5-2.0× rated torque, 0.6-1.6× rated speed), 20 × 20 grid, the paper's constraints.
@@ -218,11 +221,11 @@ impl SizingProblem {
                 ));
             }
         }
-        if !(0.0..=20.0).contains(&self.mass_kg_per_kw) {
+        if !MASS_KG_PER_KW.contains(self.mass_kg_per_kw) {
             return Err(SimError::invalid(
                 "mass_kg_per_kw",
                 self.mass_kg_per_kw,
-                "0..=20",
+                MASS_KG_PER_KW.to_string(),
             ));
         }
         self.pareto.validate()?;

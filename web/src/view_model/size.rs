@@ -197,14 +197,21 @@ impl SizeForm {
             num("speed", &self.speed[0], &mut errs),
             num("speed", &self.speed[1], &mut errs),
         ];
-        if t[0].is_finite() && t[1].is_finite() && !(1.0 <= t[0] && t[0] < t[1] && t[1] <= 1000.0) {
-            errs.push(("torque".into(), "need 1 ≤ min < max ≤ 1000 N·m".into()));
-        }
-        if n[0].is_finite()
-            && n[1].is_finite()
-            && !(1000.0 <= n[0] && n[0] < n[1] && n[1] <= 30000.0)
-        {
-            errs.push(("speed".into(), "need 1000 ≤ min < max ≤ 30000 rpm".into()));
+        // Limits from sim-core (a sizing range stays within a machine document's limits).
+        use sim_core::components::electric_machine::ElectricMachineDoc as Machine;
+        for (key, r, l, unit) in [
+            ("torque", t, Machine::RATED_TORQUE_NM, "N·m"),
+            ("speed", n, Machine::RATED_SPEED_RPM, "rpm"),
+        ] {
+            if r[0].is_finite()
+                && r[1].is_finite()
+                && !(l.min <= r[0] && r[0] < r[1] && r[1] <= l.max)
+            {
+                errs.push((
+                    key.into(),
+                    format!("need {} ≤ min < max ≤ {} {unit}", l.min, l.max),
+                ));
+            }
         }
         let mut grid = [0usize; 2];
         for (slot, text) in grid.iter_mut().zip(&self.grid) {
@@ -226,8 +233,9 @@ impl SizeForm {
             }
         }
         let mass = num("mass_kg_per_kw", &self.mass_kg_per_kw, &mut errs);
-        if mass.is_finite() && !(0.0..=20.0).contains(&mass) {
-            errs.push(("mass_kg_per_kw".into(), "0..=20 kg/kW".into()));
+        let mass_limit = sim_core::optimize::MASS_KG_PER_KW;
+        if mass.is_finite() && !mass_limit.contains(mass) {
+            errs.push(("mass_kg_per_kw".into(), format!("{mass_limit} kg/kW")));
         }
         // Whole numbers here; their ranges are sim-core's (`ParetoSearch::validate`).
         let mut pareto = [0u64; 3];
