@@ -643,7 +643,7 @@ fn a_cycle_file_with_a_long_gap_is_refused_with_its_line() {
     let _ = std::fs::remove_file(cycle);
     assert!(
         stderr.contains(
-            "line 4: time step of 1000000 s from 1 s (line 3) to 1000001 s is over the 10 s limit"
+            "line 4: time step of 1000000 s from 1 s (line 3) to 1000001 s is over the 60 s limit"
         ),
         "{stderr}"
     );

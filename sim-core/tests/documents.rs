@@ -364,7 +364,7 @@ fn a_cycle_file_with_a_long_gap_is_refused_with_its_line() {
         SimError::Parse {
             what: "drive cycle CSV".into(),
             line: Some(4),
-            message: "time step of 1000000 s from 1 s (line 3) to 1000001 s is over the 10 s \
+            message: "time step of 1000000 s from 1 s (line 3) to 1000001 s is over the 60 s \
                       limit"
                 .into(),
         }

@@ -8,11 +8,15 @@ use crate::error::{Result, SimError};
 use crate::units::kph_to_mps;
 
 /// Largest time step between two rows, s. The built-in cycles (EPA, WLTC, NEDC) are sampled
-/// at 1 Hz; the steppers take one backward step per row, so a longer step averages speed and
-/// acceleration over it and an hour-long gap would drive a distance no powertrain state has
-/// been checked for (a 10^6 s gap once drove the one-mode EVT 6944 km on no fuel to SOC -3.2).
-/// 10 s still admits cycles resampled at 0.1 Hz.
-pub const MAX_TIME_STEP_S: f64 = 10.0;
+/// at 1 Hz; the kinematic stepper takes one backward step per row, so over a long step the
+/// battery can run far out of the SOC window (a 10^6 s gap once drove the one-mode EVT 6944 km
+/// on no fuel to SOC -3.2). One minute still admits hand-written cycles with knots every
+/// 10-60 s (the browser test's commute has 30 s steps) and bounds one step's swing: the largest
+/// pack power for 60 s is at most 0.24 of the presets' pack energy (28 kW from 300 V x 6.5 A·h).
+/// Coarse steps still cost accuracy. Measured on one linear trace sampled at 1, 10 and 60 s
+/// (kinematic): the one-mode EVT's fuel 265.7, 224.2 and 285.8 g, its lowest SOC 0.510, 0.500
+/// and 0.491 (window floor 0.52). Sample at 1 Hz where the figures matter.
+pub const MAX_TIME_STEP_S: f64 = 60.0;
 
 /// Highest target speed accepted, km/h: above the top speed of every standard cycle (WLTC 3b
 /// peaks at 131.3 km/h, US06 at 129.2) and of any vehicle the document's ranges describe, and
@@ -193,15 +197,15 @@ mod tests {
     }
 
     #[test]
-    fn a_ten_second_step_is_accepted_and_a_longer_one_refused() {
-        assert!(parse_csv("time_s,speed_kph\n0,0\n10,0\n", "t").is_ok());
+    fn a_one_minute_step_is_accepted_and_a_longer_one_refused() {
+        assert!(parse_csv("time_s,speed_kph\n0,0\n60,0\n", "t").is_ok());
         let err = parse_csv("time_s,speed_kph\n0,0\n1,20\n1000001,20\n", "t")
             .unwrap_err()
             .to_string();
         assert_eq!(
             err,
             "cannot parse drive cycle CSV: line 4: time step of 1000000 s from 1 s (line 3) \
-             to 1000001 s is over the 10 s limit"
+             to 1000001 s is over the 60 s limit"
         );
     }
 
@@ -236,8 +240,8 @@ mod tests {
                 "line 4: time must increase: 1 s follows 1 s (line 3)",
             ),
             (
-                "time_s,speed_kph\n0,0\n# gap\n11,0\n",
-                "line 4: time step of 11 s from 0 s (line 2)",
+                "time_s,speed_kph\n0,0\n# gap\n61,0\n",
+                "line 4: time step of 61 s from 0 s (line 2)",
             ),
         ];
         for (text, needle) in cases {
