@@ -133,10 +133,9 @@ pub struct ControlDoc {
     /// Mild hybrids (with a converter): the lock-up clutch stays closed in deceleration down to
     /// this speed while the engine spins, so the crank machine can regenerate, km/h.
     pub coast_lockup_speed_kph: f64,
-    /// SOC at which the full-pedal tests run. The presets use the SOC floor (0.52): there the
-    /// strategy may not propel from the battery, which is the sustained worst case and what the
-    /// paper's mild-hybrid figures show (its B-ISG and C-ISG accelerate as the conventional
-    /// vehicle scaled by mass). Raise it (e.g. to 0.60) to rate performance with battery assist.
+    /// SOC from which the full-pedal launch and passing tests run with the battery assisting
+    /// (the performance rule, `analysis::performance::PERFORMANCE_RULE`). The presets use the
+    /// strategy's target SOC (0.60); the sustained figures beside them run from `soc_min`.
     pub performance_soc: f64,
 }
 
