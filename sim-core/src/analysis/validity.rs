@@ -169,14 +169,38 @@ pub struct RunEvidence<'a> {
     pub target_mps: &'a [f64],
     /// Achieved speed at each sample, m/s.
     pub achieved_mps: &'a [f64],
-    /// Stretches with an unmet traction demand: (start since the start of the run, s; length, s).
-    pub unmet_stretches: &'a [(f64, f64)],
+    /// Stretches with an unmet demand (traction or accessories).
+    pub unmet_stretches: &'a [UnmetStretch],
     /// Lowest and highest SOC reached, with the times since the start (None without a battery).
     pub soc_extremes: Option<SocExtremes>,
     /// The SOC window (None without a battery).
     pub soc_window: Option<(f64, f64)>,
     /// Energy-audit residual, % of the sources.
     pub audit_residual_pct: f64,
+}
+
+/// A stretch of a run in which the powertrain did not meet the demand.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct UnmetStretch {
+    /// Start, s since the start of the run.
+    pub start_s: f64,
+    /// Length, s.
+    pub duration_s: f64,
+    /// Speed the car would have lost against the trace by its end: the undelivered force's
+    /// impulse over the equivalent mass, m/s.
+    pub speed_deficit_mps: f64,
+    /// Accessory energy left unfed, J.
+    pub accessory_unfed_j: f64,
+}
+
+impl UnmetStretch {
+    /// Breaks the rule: lasts 2 s or more, and either leaves the accessories unfed or costs
+    /// more speed than the trace's tolerance (a shorter or smaller shortfall is one the car
+    /// driving the trace would absorb within the EPA tolerance).
+    pub fn breaks_rule(&self) -> bool {
+        self.duration_s >= EXCURSION_ALLOWANCE_S
+            && (self.accessory_unfed_j > 0.0 || self.speed_deficit_mps > TRACE_TOLERANCE_MPS)
+    }
 }
 
 /// Lowest and highest SOC of a run and when they were reached.
@@ -239,12 +263,12 @@ pub fn check_run(ev: &RunEvidence<'_>) -> Validity {
     let mut out = Validity::ok();
     trace_excursions(ev, &mut out);
     let mut listed = 0;
-    let long: Vec<&(f64, f64)> = ev
+    let long: Vec<&UnmetStretch> = ev
         .unmet_stretches
         .iter()
-        .filter(|(_, d)| *d >= EXCURSION_ALLOWANCE_S)
+        .filter(|s| s.breaks_rule())
         .collect();
-    for (i, &&(at, d)) in long.iter().enumerate() {
+    for (i, s) in long.iter().enumerate() {
         if listed == MAX_LISTED_PER_KIND {
             break;
         }
@@ -257,6 +281,18 @@ pub fn check_run(ev: &RunEvidence<'_>) -> Validity {
         } else {
             String::new()
         };
+        let (at, d) = (s.start_s, s.duration_s);
+        let what = if s.accessory_unfed_j > 0.0 {
+            format!(
+                "the accessories went {:.0} kJ short",
+                s.accessory_unfed_j / 1000.0
+            )
+        } else {
+            format!(
+                "the car would have fallen {:.1} km/h behind the trace",
+                mps_to_kph(s.speed_deficit_mps)
+            )
+        };
         out.push(RunViolation {
             kind: ViolationKind::DemandUnmet,
             context: String::new(),
@@ -266,8 +302,9 @@ pub fn check_run(ev: &RunEvidence<'_>) -> Validity {
             limit: EXCURSION_ALLOWANCE_S,
             unit: "s",
             message: format!(
-                "the powertrain could not deliver the traction demanded for {d:.1} s from \
-                 t = {at:.1} s (allowed: stretches under {EXCURSION_ALLOWANCE_S} s){more}"
+                "the powertrain could not meet the demand for {d:.1} s from t = {at:.1} s: \
+                 {what} (allowed: under {EXCURSION_ALLOWANCE_S} s, or within the trace's \
+                 ±2 mph){more}"
             ),
         });
     }
@@ -483,7 +520,26 @@ mod tests {
             max_at_s: 0.0,
         });
         e.audit_residual_pct = 25.0;
-        let unmet = [(3.0, 0.5), (5.0, 4.0)];
+        let unmet = [
+            UnmetStretch {
+                start_s: 3.0,
+                duration_s: 0.5,
+                speed_deficit_mps: 5.0,
+                accessory_unfed_j: 0.0,
+            },
+            UnmetStretch {
+                start_s: 5.0,
+                duration_s: 4.0,
+                speed_deficit_mps: 5.0,
+                accessory_unfed_j: 0.0,
+            },
+            UnmetStretch {
+                start_s: 12.0,
+                duration_s: 4.0,
+                speed_deficit_mps: 0.5,
+                accessory_unfed_j: 0.0,
+            },
+        ];
         e.unmet_stretches = &unmet;
         let r = check_run(&e);
         let kinds: Vec<_> = r.violations.iter().map(|v| v.kind).collect();

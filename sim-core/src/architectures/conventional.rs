@@ -8,7 +8,7 @@
 
 use crate::components::chassis::Chassis;
 use crate::components::cvt::Cvt;
-use crate::components::engine::Engine;
+use crate::components::engine::{Engine, MAX_SPEED_RATE_RAD_PER_S2};
 use crate::components::final_drive::FinalDrive;
 use crate::components::torque_converter::TorqueConverter;
 use crate::fuel::GASOLINE_LHV_J_PER_G;
@@ -206,6 +206,9 @@ impl Conventional {
         let dt = d.dt_s;
         let w_prev = state.engine_speed;
         let inertia_power = |w: f64| e.inertia_kg_m2 * (w * w - w_prev * w_prev) / (2.0 * dt);
+        // The engine speed moves at most MAX_SPEED_RATE_RAD_PER_S2 from where it was.
+        let slew = MAX_SPEED_RATE_RAD_PER_S2 * dt;
+        let (w_slow, w_fast) = (w_prev - slew, w_prev + slew);
 
         let mut out = StepResult {
             required_force_n: f_req,
@@ -217,7 +220,10 @@ impl Conventional {
         if locked && w_out > 0.0 {
             let opt = self.optimal_speed.eval(p_demand);
             let mut rt = self.cvt.scheduled_ratio(w_out, p_demand, opt);
-            // The engine never runs below idle or above its maximum speed.
+            // The variator moves the engine speed at a finite rate, within the CVT's range; the
+            // engine never runs below idle or above its maximum speed.
+            rt = (rt * w_out).clamp(w_slow, w_fast) / w_out;
+            rt = rt.clamp(self.cvt.min_ratio, self.cvt.max_ratio);
             rt = rt.max(e.idle_speed / w_out).min(e.max_speed / w_out);
             let w = rt * w_out;
             let t_spin = self.cvt.spin_torque(w);
@@ -256,7 +262,14 @@ impl Conventional {
                 Some(tc) => {
                     let creep = tc.at_speeds(e.idle_speed, w_t);
                     if t_t_req > creep.turbine_torque {
-                        tc.for_turbine(w_t, t_t_req)
+                        let p = tc.for_turbine(w_t, t_t_req);
+                        if p.pump_speed > w_fast.max(e.idle_speed) {
+                            // The engine flares up at a finite rate: the converter passes
+                            // what its pump speed gives this step.
+                            tc.at_speeds(w_fast.max(e.idle_speed), w_t)
+                        } else {
+                            p
+                        }
                     } else {
                         creep
                     }
@@ -267,6 +280,15 @@ impl Conventional {
                     pump_torque: 0.0,
                     turbine_torque: 0.0,
                 },
+            };
+            // The pump speed also falls at a finite rate (the engine's inertia): held up, the
+            // converter passes more torque than asked and the brakes take the rest.
+            let w_floor = w_slow.max(e.idle_speed);
+            let point = match &self.converter {
+                Some(tc) if point.pump_speed < w_floor && w_floor > e.idle_speed => {
+                    tc.at_speeds(w_floor, w_t)
+                }
+                _ => point,
             };
             let w = point.pump_speed.clamp(e.idle_speed, e.max_speed);
             let t_spin = self.cvt.spin_torque(w);

@@ -67,11 +67,11 @@ const TRACTION_BISECTIONS: usize = 12;
 /// Machine torque splits tried for the mild hybrids, as fractions of the envelope.
 const SPLITS: [f64; 9] = [-1.0, -0.6, -0.3, -0.1, 0.0, 0.1, 0.3, 0.6, 1.0];
 /// Rate at which the traction search moves the engine towards its peak-power speed, rad/s²
-/// (2865 rpm/s: a CVT kickdown takes the engine from cruise to rated speed in about 1-1.5 s;
-/// the inertia torque is then 51 N·m of the 2.2 L engine's 198). A search that took the most
-/// force of each 0.1 s step alone would hold the engine at its present speed (moving it costs
-/// inertia power) and never reach full power.
-pub const TRACTION_ENGINE_RAMP_RAD_PER_S2: f64 = 300.0;
+/// (the engine's [`crate::components::engine::MAX_SPEED_RATE_RAD_PER_S2`]). A search that took
+/// the most force of each 0.1 s step alone would hold the engine at its present speed (moving it
+/// costs inertia power) and never reach full power.
+pub const TRACTION_ENGINE_RAMP_RAD_PER_S2: f64 =
+    crate::components::engine::MAX_SPEED_RATE_RAD_PER_S2;
 /// Generating shares of the machine envelope tried by the charge-at-rest candidates (engine
 /// running, wheels decoupled or held by the brakes) that keep the battery at its floor.
 const CHARGE_SHARES: [f64; 4] = [0.1, 0.3, 0.6, 1.0];

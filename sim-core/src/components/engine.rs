@@ -66,6 +66,13 @@ fn base_map() -> &'static SaturnMap {
     })
 }
 
+/// Fastest change of engine speed the transmission imposes, rad/s² (2865 rpm/s): a CVT
+/// kickdown takes the engine from cruise to rated speed in about 1-1.5 s, and a converter
+/// launch flares the engine from idle to its stall speed in about as long. At this rate the
+/// 2.2 L engine's inertia torque is 51 N·m of its 198. It binds only in short steps (the dynamic
+/// method's 0.1 s): a 1 Hz kinematic step allows 2865 rpm of change.
+pub const MAX_SPEED_RATE_RAD_PER_S2: f64 = 300.0;
+
 /// A scaled engine model, SI units.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Engine {

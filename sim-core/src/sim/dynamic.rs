@@ -41,7 +41,7 @@ pub(crate) fn run(vehicle: &Powertrain, cycle: &Cycle, cold: bool, rec: &mut Rec
             if v + a * dt < 0.0 {
                 a = -v / dt;
             }
-            let mut demand = StepDemand {
+            let demand = StepDemand {
                 time_s: t + 0.5 * dt - t0,
                 dt_s: dt,
                 speed_mps: v + 0.5 * a * dt,
@@ -50,25 +50,32 @@ pub(crate) fn run(vehicle: &Powertrain, cycle: &Cycle, cold: bool, rec: &mut Rec
                 cold_start: cold,
                 engine_torque_fraction: 1.0,
             };
-            let before = state;
             let mut r = vehicle.step(&mut state, &demand);
+            let mut a_done = a;
             if r.shortfall_n > 0.0 {
-                // The powertrain is at its limit: accelerate only as it allows, and re-solve
-                // the step at that acceleration so the energy terms stay consistent.
-                demand.accel_mps2 = a - r.shortfall_n / m_eq;
-                demand.speed_mps = v + 0.5 * demand.accel_mps2 * dt;
-                state = before;
-                r = vehicle.step(&mut state, &demand);
+                // The powertrain is at its limit: the car accelerates as its delivered force
+                // allows. The step is kept as solved (re-solving at the lower demand would move
+                // the operating point, e.g. let the engine fall back to idle, and the car would
+                // never get going); the undelivered force became neither kinetic energy nor was
+                // it supplied, so both terms drop by its work.
+                a_done = a - r.shortfall_n / m_eq;
+                let undelivered_j = r.shortfall_n * demand.speed_mps * dt;
+                r.energy.kinetic -= undelivered_j;
+                r.energy.unmet -= undelivered_j;
+                // What is unmet is the part of the trace's own need (road load and the schedule's
+                // acceleration) the car could not deliver, not the driver's correction on top.
+                r.shortfall_n = (m_eq * (slope.min(a) - a_done)).max(0.0);
                 // Anti-windup: do not integrate while saturated.
                 integral -= err * dt;
             }
-            let v_next = (v + demand.accel_mps2 * dt).max(0.0);
+            let v_next = (v + a_done * dt).max(0.0);
+            let v_mid = 0.5 * (v + v_next);
             rec.step(
                 demand.time_s,
                 dt,
                 target + 0.5 * slope * dt,
-                demand.speed_mps,
-                demand.speed_mps * dt,
+                v_mid,
+                v_mid * dt,
                 &r,
             );
             v = v_next;

@@ -8,7 +8,9 @@ mod trace;
 pub use trace::Trace;
 
 use crate::analysis::energy_audit::EnergyAudit;
-use crate::analysis::validity::{check_finite, check_run, RunEvidence, SocExtremes, Validity};
+use crate::analysis::validity::{
+    check_finite, check_run, RunEvidence, SocExtremes, UnmetStretch, Validity,
+};
 use crate::architectures::conventional::StepResult;
 use crate::architectures::ArchId;
 use crate::architectures::Powertrain;
@@ -169,7 +171,12 @@ pub fn simulate(doc: &VehicleDoc, cycle: &Cycle, opts: &SimOptions) -> Result<Ru
         .hybrid
         .as_ref()
         .map(|h| (h.control.soc_min, h.control.soc_max));
-    let mut rec = Recorder::new(cycle, opts.record_trace, soc_window);
+    let mut rec = Recorder::new(
+        cycle,
+        opts.record_trace,
+        soc_window,
+        vehicle.chassis().equivalent_mass_kg(),
+    );
     let state0 = vehicle.initial_state();
     rec.soc_start = state0.soc;
     rec.soc_end = state0.soc;
@@ -207,15 +214,22 @@ pub(crate) struct Recorder {
     /// Achieved speed at each cycle sample, m/s (sample 0 is the schedule's).
     achieved_mps: Vec<f64>,
     /// Stretches with an unmet traction demand (start, length), s.
-    unmet_stretches: Vec<(f64, f64)>,
+    unmet_stretches: Vec<UnmetStretch>,
     /// The stretch being recorded.
-    unmet_open: Option<(f64, f64)>,
+    unmet_open: Option<UnmetStretch>,
+    /// Equivalent mass of the vehicle (for the speed an unmet force costs), kg.
+    equivalent_mass_kg: f64,
     soc_extremes: SocExtremes,
     soc_window: Option<(f64, f64)>,
 }
 
 impl Recorder {
-    fn new(cycle: &Cycle, record: bool, soc_window: Option<(f64, f64)>) -> Recorder {
+    fn new(
+        cycle: &Cycle,
+        record: bool,
+        soc_window: Option<(f64, f64)>,
+        equivalent_mass_kg: f64,
+    ) -> Recorder {
         let t0 = cycle.time_s[0];
         let phase_bounds = cycle
             .phases
@@ -256,6 +270,7 @@ impl Recorder {
             },
             unmet_stretches: Vec::new(),
             unmet_open: None,
+            equivalent_mass_kg,
             soc_extremes: SocExtremes {
                 min: 0.0,
                 min_at_s: 0.0,
@@ -319,8 +334,13 @@ impl Recorder {
         self.distance_m += distance_m;
         if r.shortfall_n > 1.0 || r.accessory_shortfall_w > 1.0 {
             self.unmet_s += dt;
-            let s = self.unmet_open.get_or_insert((t_mid - 0.5 * dt, 0.0));
-            s.1 += dt;
+            let s = self.unmet_open.get_or_insert(UnmetStretch {
+                start_s: t_mid - 0.5 * dt,
+                ..Default::default()
+            });
+            s.duration_s += dt;
+            s.speed_deficit_mps += r.shortfall_n / self.equivalent_mass_kg * dt;
+            s.accessory_unfed_j += r.accessory_shortfall_w * dt;
         } else if let Some(s) = self.unmet_open.take() {
             self.unmet_stretches.push(s);
         }
