@@ -45,10 +45,22 @@ fn fuel_economy_within_8_percent_of_table_1() {
     }
 }
 
+/// Table 1's 0-96 km/h times are sustained figures: the paper's mild hybrids accelerate as the
+/// conventional vehicle scaled by their mass (10.2 and 10.1 s against 9.6 s), i.e. without the
+/// battery propelling. They are compared with hevlab's sustained launch (from the SOC floor);
+/// the rated figure (battery assisting, the constraints' rule) is faster, as a test below holds.
 #[test]
 fn zero_to_96_within_10_percent_except_the_one_mode_evt() {
     for arch in HYBRIDS {
-        let t = performance(&preset(arch).unwrap()).unwrap().t_0_96_kph_s;
+        let report = performance(&preset(arch).unwrap()).unwrap();
+        let t = report
+            .sustained
+            .expect("a hybrid reports its sustained launch")
+            .t_0_96_kph_s;
+        assert!(
+            report.t_0_96_kph_s <= t,
+            "{arch}: battery assist made the launch slower"
+        );
         if arch == ArchId::OneModeEvt {
             // Known gap: 15.3 s against the paper's 12.4 s.
             assert!(
