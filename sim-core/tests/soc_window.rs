@@ -52,9 +52,15 @@ fn b_isg_with_3000_w_of_accessories_holds_the_floor_and_the_trace() {
     let doc = with_accessories(ArchId::BIsg, 3000.0);
     for method in [Method::Kinematic, Method::Dynamic] {
         let s = run_in_window(&doc, "ftp75", method, "b-isg 3000 W");
-        // The engine and machine can carry 3 kW: nothing is shed.
-        assert!(s.time_demand_unmet_s < 1.0, "{method:?}: {s:?}");
+        // The engine and machine can carry 3 kW: nothing is shed, and the trace is held (the
+        // dynamic driver may saturate for a moment, a few N short, without losing the trace).
         assert!(s.energy_audit.unmet_demand_kj < 1.0, "{method:?}");
+        assert!(s.validity.valid, "{method:?}: {:?}", s.validity);
+        if method == Method::Kinematic {
+            assert!(s.time_demand_unmet_s < 1.0, "{method:?}: {s:?}");
+        } else {
+            assert!(s.trace_error_max_kph < 1.0, "{method:?}: {s:?}");
+        }
     }
 }
 
