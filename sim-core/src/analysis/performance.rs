@@ -382,6 +382,7 @@ fn hybrid_launch(h: &Hybrid, soc: f64) -> Launch {
             engine_speed: h.base.engine.idle_speed,
             engine_on: true,
             soc,
+            engine_on_for_s: f64::INFINITY,
         };
         hybrid_force(h, &mut s, v.max(0.05), 0.0, frac, STEADY_DT_S)
     };
@@ -453,6 +454,7 @@ fn hybrid_performance(h: &Hybrid, arch: ArchId) -> PerformanceReport {
             engine_speed: h.base.engine.peak_power_speed,
             engine_on: true,
             soc: floor,
+            engine_on_for_s: f64::INFINITY,
         };
         hybrid_force(h, &mut s, v, grade, 1.0, STEADY_DT_S).min(c.traction_limit_n(0.0, grade))
     };

@@ -150,6 +150,8 @@ pub struct PowertrainState {
     pub engine_on: bool,
     /// Battery state of charge (0 without a battery).
     pub soc: f64,
+    /// How long the engine has been running since it last started, s (0 while stopped).
+    pub engine_on_for_s: f64,
 }
 
 impl Conventional {
@@ -181,6 +183,7 @@ impl Conventional {
             engine_speed: self.engine.idle_speed,
             engine_on: true,
             soc: 0.0,
+            engine_on_for_s: f64::INFINITY,
         }
     }
 

@@ -50,6 +50,13 @@ pub const START_RESERVE_STARTS: f64 = 2.0;
 /// Seconds of accessory load the battery keeps above its floor while the engine is stopped (the
 /// step that starts the engine feeds them too).
 pub const START_RESERVE_ACCESSORY_S: f64 = 2.0;
+/// Once started, the engine runs at least this long before the strategy may stop it again, s.
+/// Production controllers hold a started engine on (a hysteresis against start-stop chatter
+/// at the edge of electric drive); FASTSim-Java's default hybrid power manager (TMNA-FRD's
+/// implementation of NREL FASTSim) keeps it on 4 s (`engineOnStaysOnSec`), taken here. It matters
+/// most in short steps (the dynamic method's 0.1 s), where the strategy would otherwise start and
+/// stop the engine every few tenths of a second at the machine's torque limit.
+pub const MIN_ENGINE_ON_S: f64 = 4.0;
 /// Number of engine power levels enumerated along the best-efficiency line.
 const ENGINE_LEVELS: usize = 10;
 /// Regeneration shares tried when braking.
@@ -224,6 +231,8 @@ struct Ctx {
     dt: f64,
     w_prev: f64,
     engine_was_on: bool,
+    /// The engine started less than [`MIN_ENGINE_ON_S`] ago: the strategy may not stop it.
+    engine_held_on: bool,
     s_equiv: f64,
     torque_fraction: f64,
     /// The traction search and the battery's reserve: besides the strategy's candidates, full
@@ -446,6 +455,7 @@ impl Hybrid {
             },
             engine_on: idling,
             soc: self.soc_initial,
+            engine_on_for_s: if idling { f64::INFINITY } else { 0.0 },
         }
     }
 
@@ -495,6 +505,10 @@ impl Hybrid {
         let soc_next = b.soc_after(ctx.soc, current, ctx.dt);
         // Stopping the engine needs the start reserve too, or it could not be started again.
         let stop = !o.engine_on && ctx.engine_was_on;
+        // A started engine runs its minimum time (the traction search may override it).
+        if stop && ctx.engine_held_on && !ctx.extended {
+            return None;
+        }
         if ctx.dt >= QUASI_STATIC_DT_S {
             // A steady-state evaluation (the performance tests' sustained figures): no end of
             // step to hold; no propulsion from the battery at the floor, no charging at the top.
@@ -555,6 +569,7 @@ impl Hybrid {
             dt: d.dt_s,
             w_prev: state.engine_speed,
             engine_was_on: state.engine_on,
+            engine_held_on: state.engine_on && state.engine_on_for_s < MIN_ENGINE_ON_S,
             s_equiv: st.w_c1 + st.w_c2 * (state.soc - st.soc_target),
             torque_fraction: d.engine_torque_fraction,
             extended: false,
@@ -970,7 +985,15 @@ impl Hybrid {
             let w = self.traction_speed(ctx);
             (w, e.max_torque(w))
         });
-        for (w_pt, t_pt) in self.engine_points.iter().copied().chain(ramp) {
+        // The traction search drives the engine towards its power speed only: a point that held
+        // it lower would give a little more force this step (no inertia to pay) and keep the
+        // car from ever reaching full power.
+        let points: &[(f64, f64)] = if ctx.extended {
+            &[]
+        } else {
+            &self.engine_points
+        };
+        for (w_pt, t_pt) in points.iter().copied().chain(ramp) {
             let rt = (w_pt / ctx.w_out).clamp(b.cvt.min_ratio, b.cvt.max_ratio);
             let w_in = rt * ctx.w_out;
             let slipping = w_in < e.idle_speed;
@@ -1136,7 +1159,15 @@ impl Hybrid {
             // Engine on: for each candidate speed, the engine torques the machines can react
             // form an interval; try its quarter points and the speed's best-efficiency torque
             // (measured: two-mode urban 35.5 mpg with 4 points, 36.3 with 6, 36.6 with 10).
-            for (w_e, t_best) in self.evt_engine_speeds.iter().copied().chain(ramp) {
+            // In traction (positive demand, moving) the traction search drives the engine towards
+            // its power speed only, as the strong C-ISG's does; at rest and in deceleration it
+            // keeps every speed for charging.
+            let speeds_tried: &[(f64, f64)] = if ctx.extended && t_wheel > 0.0 && ctx.v > 0.0 {
+                &[]
+            } else {
+                &self.evt_engine_speeds
+            };
+            for (w_e, t_best) in speeds_tried.iter().copied().chain(ramp) {
                 mode.compiled.speeds(&[ctx.w_out, w_e], &mut speeds[..n]);
                 let (w1, w2) = (speeds[mode.mg1], speeds[mode.mg2]);
                 if w1.abs() > gen.max_speed() || w2.abs() > self.machine.max_speed() {
@@ -1237,6 +1268,11 @@ impl Hybrid {
         let fd_loss = t_fd_in * ctx.w_out - o.t_wheel * ctx.w_wheel;
         let kinetic = m_eq * d.accel_mps2 * ctx.v * dt + o.p_j * dt - stop_ke;
         state.soc = soc_next;
+        state.engine_on_for_s = match (o.engine_on, started) {
+            (false, _) => 0.0,
+            (true, true) => dt,
+            (true, false) => state.engine_on_for_s + dt,
+        };
         state.engine_on = o.engine_on;
         state.engine_speed = if o.engine_on { o.w_e } else { 0.0 };
         StepResult {
