@@ -985,10 +985,11 @@ impl Hybrid {
             let w = self.traction_speed(ctx);
             (w, e.max_torque(w))
         });
-        // The traction search drives the engine towards its power speed only: a point that held
-        // it lower would give a little more force this step (no inertia to pay) and keep the
-        // car from ever reaching full power.
-        let points: &[(f64, f64)] = if ctx.extended {
+        // In short steps the traction search drives the engine towards its power speed only: a
+        // point that held it lower would give a little more force this step (no inertia to pay)
+        // and keep the car from ever reaching full power. Steady-state evaluations (the
+        // performance tests) have no inertia to pay and search every point.
+        let points: &[(f64, f64)] = if ctx.extended && ctx.dt < QUASI_STATIC_DT_S {
             &[]
         } else {
             &self.engine_points
@@ -1162,11 +1163,15 @@ impl Hybrid {
             // In traction (positive demand, moving) the traction search drives the engine towards
             // its power speed only, as the strong C-ISG's does; at rest and in deceleration it
             // keeps every speed for charging.
-            let speeds_tried: &[(f64, f64)] = if ctx.extended && t_wheel > 0.0 && ctx.v > 0.0 {
-                &[]
-            } else {
-                &self.evt_engine_speeds
-            };
+            // (Steady-state evaluations, the performance tests, have no inertia to pay and search
+            // every speed.)
+            let transient = ctx.dt < QUASI_STATIC_DT_S;
+            let speeds_tried: &[(f64, f64)] =
+                if ctx.extended && transient && t_wheel > 0.0 && ctx.v > 0.0 {
+                    &[]
+                } else {
+                    &self.evt_engine_speeds
+                };
             for (w_e, t_best) in speeds_tried.iter().copied().chain(ramp) {
                 mode.compiled.speeds(&[ctx.w_out, w_e], &mut speeds[..n]);
                 let (w1, w2) = (speeds[mode.mg1], speeds[mode.mg2]);
