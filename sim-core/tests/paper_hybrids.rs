@@ -93,9 +93,13 @@ fn urban_order_matches_the_paper_for_the_strong_hybrids() {
         urban(ArchId::OneModeEvt),
         urban(ArchId::TwoModeEvt),
     );
+    assert!(b.max(m) < s && s < one.min(two), "{b} {m} {s} {one} {two}");
+    // Known gap: the paper has the one-mode EVT 2.5 % below the two-mode. With the 4 s minimum
+    // engine-on time (hybrid::MIN_ENGINE_ON_S) the one-mode EVT's starts on FTP-75 fall from 182
+    // to 113 (fuel 807 -> 773 g) and it edges past the two-mode (within 1 %).
     assert!(
-        b.max(m) < s && s < one && one < two,
-        "{b} {m} {s} {one} {two}"
+        one > two && one < two * 1.01,
+        "EVT order changed ({one} vs {two}): update the test and the note"
     );
     // Known gap: the paper has B-ISG < mild C-ISG.
     assert!(
