@@ -161,6 +161,8 @@ pub struct Hybrid {
     /// SOC kept above the floor while the engine is stopped: [`START_RESERVE_STARTS`] starts'
     /// energy and [`START_RESERVE_ACCESSORY_S`] of accessory load at the nominal voltage.
     pub start_reserve_soc: f64,
+    /// SOC of one engine start's energy.
+    pub start_soc: f64,
     /// Fuel of one engine start, g.
     pub start_fuel_g: f64,
     /// Initial SOC.
@@ -402,6 +404,8 @@ impl Hybrid {
                 soc_target: c.soc_target,
             },
             start_energy_j,
+            start_soc: start_energy_j
+                / (h.battery.nominal_voltage_v * h.battery.capacity_ah * 3600.0),
             start_reserve_soc: (START_RESERVE_STARTS * start_energy_j
                 + START_RESERVE_ACCESSORY_S * base.accessory_w)
                 / (h.battery.nominal_voltage_v * h.battery.capacity_ah * 3600.0),
@@ -518,9 +522,16 @@ impl Hybrid {
             {
                 return None;
             }
-        } else if ((current > 0.0 || stop) && soc_next < floor)
+        } else if (current > 0.0 && soc_next < floor)
             || (current < 0.0 && soc_next > st.soc_max)
         {
+            return None;
+        }
+        // Stopping the engine needs the reserve when the battery discharges (above); when it
+        // charges (regeneration), one start's energy above the floor is enough: the SOC is
+        // rising, and demanding the whole reserve would forbid regeneration at the floor (it
+        // needs the engine stopped, the reserve needs the regeneration).
+        if stop && current <= 0.0 && soc_next < st.soc_min + self.start_soc {
             return None;
         }
         let loss_b = b.internal_loss_w(ctx.soc, current);
