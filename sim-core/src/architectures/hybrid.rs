@@ -635,6 +635,21 @@ impl Hybrid {
         best
     }
 
+    /// An engine speed candidate as far as the engine can move towards it in this step: at most
+    /// [`crate::components::engine::MAX_SPEED_RATE_RAD_PER_S2`] from its present speed (from
+    /// idle for a start). Binding only in short steps (the dynamic method's 0.1 s).
+    #[inline]
+    fn slewed(&self, ctx: &Ctx, w: f64) -> f64 {
+        let e = &self.base.engine;
+        let from = if ctx.engine_was_on {
+            ctx.w_prev.max(e.idle_speed)
+        } else {
+            e.idle_speed
+        };
+        let step = crate::components::engine::MAX_SPEED_RATE_RAD_PER_S2 * ctx.dt;
+        w.clamp(from - step, from + step)
+    }
+
     /// The engine speed of the traction search: from the present speed (idle for a start)
     /// towards the speed the CVT schedule gives the demanded power (the peak-power speed at
     /// full demand) at [`TRACTION_ENGINE_RAMP_RAD_PER_S2`].
@@ -1006,6 +1021,8 @@ impl Hybrid {
             &self.engine_points
         };
         for (w_pt, t_pt) in points.iter().copied().chain(ramp) {
+            // The variator moves the engine at most its slew rate per step towards the point.
+            let w_pt = self.slewed(ctx, w_pt);
             let rt = (w_pt / ctx.w_out).clamp(b.cvt.min_ratio, b.cvt.max_ratio);
             let w_in = rt * ctx.w_out;
             let slipping = w_in < e.idle_speed;
@@ -1184,6 +1201,8 @@ impl Hybrid {
                     &self.evt_engine_speeds
                 };
             for (w_e, t_best) in speeds_tried.iter().copied().chain(ramp) {
+                // The engine speed moves at most its slew rate per step towards the candidate.
+                let w_e = self.slewed(ctx, w_e);
                 mode.compiled.speeds(&[ctx.w_out, w_e], &mut speeds[..n]);
                 let (w1, w2) = (speeds[mode.mg1], speeds[mode.mg2]);
                 if w1.abs() > gen.max_speed() || w2.abs() > self.machine.max_speed() {
