@@ -966,6 +966,9 @@ impl Hybrid {
         let t_out = b.final_drive.input_torque(t_wheel);
         if ctx.v <= 0.0 {
             consider(self.stopped(ctx));
+            if ctx.engine_held_on {
+                consider(self.decoupled_idle(ctx, Outcome::default(), 0.0));
+            }
             if ctx.extended {
                 self.strong_neutral_charge(ctx, consider);
             }
@@ -997,6 +1000,11 @@ impl Hybrid {
         };
         if let Some((o, p)) = ev(ratio) {
             consider(self.finish(ctx, o, p, false));
+            if ctx.engine_held_on {
+                // The same with the engine running its minimum time, idling behind the open
+                // starting clutch.
+                consider(self.decoupled_idle(ctx, o, p));
+            }
         }
         if t_wheel <= 0.0 {
             if ctx.extended {
@@ -1077,6 +1085,26 @@ impl Hybrid {
                 consider(self.finish(ctx, o, self.machine.electrical_power_w(w_m, t_m), started));
             }
         }
+    }
+
+    /// The strong C-ISG's outcome `o` (machine driving or regenerating through the CVT, with
+    /// machine electrical power `p_machine`) with the engine idling behind the open starting
+    /// clutch: while a started engine runs its minimum time. The engine's torque is its inertia
+    /// share alone (it slows towards idle at its slew rate, fuelled at idle).
+    fn decoupled_idle(&self, ctx: &Ctx, o: Outcome, p_machine: f64) -> Option<Outcome> {
+        let e = &self.base.engine;
+        let w = self.slewed(ctx, e.idle_speed);
+        let p_j = e.inertia_kg_m2 * (w * w - ctx.w_prev * ctx.w_prev) / (2.0 * ctx.dt);
+        let t_e = p_j / w;
+        let o = Outcome {
+            engine_on: true,
+            w_e: w,
+            t_e,
+            fuel: e.fuel_rate(w, t_e.max(0.0)),
+            p_j,
+            ..o
+        };
+        self.finish(ctx, o, p_machine, false)
     }
 
     /// The strong C-ISG's battery reserve when it cannot drive: the CVT's forward clutch open
@@ -1178,7 +1206,7 @@ impl Hybrid {
             }
             // The traction search adds the present engine speed and a full grid, and the battery's
             // reserve lets the engine run to charge at rest and in deceleration.
-            if !ctx.extended && (t_wheel <= 0.0 || ctx.v <= 0.0) {
+            if !ctx.extended && !ctx.engine_held_on && (t_wheel <= 0.0 || ctx.v <= 0.0) {
                 continue;
             }
             let ramp = ctx.extended.then(|| {
