@@ -3,7 +3,9 @@
 use crate::error::{ApiError, ErrorEnvelope};
 use crate::extract::ApiJson;
 use crate::overrides;
-use axum::extract::Path;
+use crate::AppState;
+use axum::extract::{Path, State};
+use axum::http::StatusCode;
 use axum::Json;
 use serde::{Deserialize, Serialize};
 use serde_json::Value;
@@ -12,8 +14,199 @@ use sim_core::cycles::BUILTIN;
 use sim_core::presets::preset;
 use sim_core::sim::{simulate as run_simulation, Method, SimOptions};
 use sim_core::{ArchId, Cycle, VehicleDoc};
-use std::sync::OnceLock;
+use std::sync::atomic::{AtomicU64, AtomicUsize, Ordering};
+use std::sync::{Arc, Mutex, OnceLock};
+use std::time::Instant;
+use tokio::sync::Semaphore;
 use utoipa::ToSchema;
+
+/// What a computation is, for its cost estimate: the admission keeps a running mean of the
+/// measured time of each kind.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Work {
+    /// `/api/simulate`, kinematic.
+    Kinematic,
+    /// `/api/simulate`, dynamic (forward, PI driver): several times a kinematic run.
+    Dynamic,
+    /// `/api/compare`'s first computation (every architecture's fuel economy and performance).
+    Compare,
+}
+
+impl Work {
+    fn index(self) -> usize {
+        self as usize
+    }
+
+    /// Before anything is measured, ms: one run on one core of this project's machine
+    /// (December 2026, release build): 7 ms kinematic and 53 ms dynamic on FTP-75 for the
+    /// hybrids, 170 ms for a dynamic WLTC run of the two-mode EVT; rounded up for the trace's
+    /// JSON. Table 1 a few seconds.
+    fn prior_ms(self) -> u64 {
+        match self {
+            Work::Kinematic => 20,
+            Work::Dynamic => 150,
+            Work::Compare => 5000,
+        }
+    }
+}
+
+/// Admission control for the endpoints that compute: at most `slots` computations run at once
+/// (each on its own blocking thread), at most `max_waiting` more wait for a slot, and every
+/// other request is answered 503 at once with a `Retry-After` estimated from the work ahead
+/// (the measured mean time of each waiting and running computation, spread over the slots).
+///
+/// This bounds the threads and the memory a flood of `/api/simulate` can take: a result (with
+/// its trace) exists only for a running computation.
+#[derive(Debug)]
+pub struct Admission {
+    slots: usize,
+    max_waiting: usize,
+    permits: Arc<Semaphore>,
+    waiting: AtomicUsize,
+    running: Arc<AtomicUsize>,
+    /// Estimated milliseconds of work admitted and not yet finished.
+    outstanding_ms: Arc<AtomicU64>,
+    /// Running mean of the measured time of each [`Work`], ms.
+    mean_ms: Arc<[AtomicU64; 3]>,
+    rejected: AtomicU64,
+}
+
+/// Decrements a counter when dropped (a waiting request whose client went away).
+struct CountGuard<'a>(&'a AtomicUsize);
+
+impl Drop for CountGuard<'_> {
+    fn drop(&mut self) {
+        self.0.fetch_sub(1, Ordering::Relaxed);
+    }
+}
+
+impl Admission {
+    /// `slots` computations at once (0 = one per core), `max_waiting` waiting.
+    pub fn new(slots: usize, max_waiting: usize) -> Admission {
+        let slots = if slots == 0 {
+            std::thread::available_parallelism().map_or(2, |n| n.get())
+        } else {
+            slots
+        };
+        Admission {
+            slots,
+            max_waiting,
+            permits: Arc::new(Semaphore::new(slots)),
+            waiting: AtomicUsize::new(0),
+            running: Arc::new(AtomicUsize::new(0)),
+            outstanding_ms: Arc::new(AtomicU64::new(0)),
+            mean_ms: Arc::new(
+                [Work::Kinematic, Work::Dynamic, Work::Compare]
+                    .map(|w| AtomicU64::new(w.prior_ms())),
+            ),
+            rejected: AtomicU64::new(0),
+        }
+    }
+
+    /// Computations allowed at once.
+    pub fn slots(&self) -> usize {
+        self.slots
+    }
+
+    /// Requests waiting for a slot now.
+    pub fn waiting(&self) -> usize {
+        self.waiting.load(Ordering::Relaxed)
+    }
+
+    /// Computations running now.
+    pub fn running(&self) -> usize {
+        self.running.load(Ordering::Relaxed)
+    }
+
+    /// Requests refused (503) since the start.
+    pub fn rejected(&self) -> u64 {
+        self.rejected.load(Ordering::Relaxed)
+    }
+
+    /// Seconds until the work admitted so far is done, rounded up (at least 1): the
+    /// `Retry-After` of a refusal.
+    pub fn retry_after_s(&self) -> u64 {
+        let ms = self.outstanding_ms.load(Ordering::Relaxed) / self.slots as u64;
+        ms.div_ceil(1000).max(1)
+    }
+
+    /// Runs `f` on a blocking thread once a slot is free, or refuses at once with 503 when
+    /// `max_waiting` requests already wait. The slot is held until `f` returns, even if the
+    /// client goes away meanwhile (a simulation cannot be interrupted), so the running
+    /// computations never exceed the slots.
+    pub async fn run<T: Send + 'static>(
+        &self,
+        work: Work,
+        f: impl FnOnce() -> T + Send + 'static,
+    ) -> Result<T, ApiError> {
+        let estimate_ms = self.mean_ms[work.index()].load(Ordering::Relaxed);
+        let permit = match Arc::clone(&self.permits).try_acquire_owned() {
+            Ok(permit) => permit,
+            Err(_) => {
+                if self.waiting.fetch_add(1, Ordering::Relaxed) >= self.max_waiting {
+                    self.waiting.fetch_sub(1, Ordering::Relaxed);
+                    self.rejected.fetch_add(1, Ordering::Relaxed);
+                    return Err(ApiError::Busy {
+                        status: StatusCode::SERVICE_UNAVAILABLE,
+                        kind: "overloaded",
+                        message: format!(
+                            "the server is busy ({} computations running, {} waiting); retry later",
+                            self.running(),
+                            self.waiting()
+                        ),
+                        retry_after_s: self.retry_after_s(),
+                    });
+                }
+                let _waiting = CountGuard(&self.waiting);
+                self.outstanding_ms
+                    .fetch_add(estimate_ms, Ordering::Relaxed);
+                let outstanding = Arc::clone(&self.outstanding_ms);
+                // Given back if the client leaves before its turn.
+                let _reserved = scopeguard(move || {
+                    outstanding.fetch_sub(estimate_ms, Ordering::Relaxed);
+                });
+                Arc::clone(&self.permits)
+                    .acquire_owned()
+                    .await
+                    .map_err(ApiError::internal)?
+            }
+        };
+        self.outstanding_ms
+            .fetch_add(estimate_ms, Ordering::Relaxed);
+        self.running.fetch_add(1, Ordering::Relaxed);
+        let running = Arc::clone(&self.running);
+        let outstanding = Arc::clone(&self.outstanding_ms);
+        let means = Arc::clone(&self.mean_ms);
+        tokio::task::spawn_blocking(move || {
+            let started = Instant::now();
+            let out = f();
+            let took_ms = started.elapsed().as_millis() as u64;
+            // Running mean over about the last eight computations of this kind.
+            let mean = &means[work.index()];
+            let old = mean.load(Ordering::Relaxed);
+            mean.store((old * 7 + took_ms) / 8, Ordering::Relaxed);
+            outstanding.fetch_sub(estimate_ms, Ordering::Relaxed);
+            running.fetch_sub(1, Ordering::Relaxed);
+            drop(permit);
+            out
+        })
+        .await
+        .map_err(ApiError::internal)
+    }
+}
+
+/// Runs `f` when dropped.
+fn scopeguard(f: impl FnOnce()) -> impl Drop {
+    struct Guard<F: FnOnce()>(Option<F>);
+    impl<F: FnOnce()> Drop for Guard<F> {
+        fn drop(&mut self) {
+            if let Some(f) = self.0.take() {
+                f();
+            }
+        }
+    }
+    Guard(Some(f))
+}
 
 /// `GET /api/health`.
 #[derive(Debug, Serialize, Deserialize, ToSchema)]
@@ -22,15 +215,25 @@ pub struct Health {
     pub status: String,
     /// The server's version.
     pub version: String,
+    /// Bytes the job store takes on disk (database, write-ahead log).
+    pub disk_bytes: u64,
+    /// Jobs stored (finished ones are kept within the retention).
+    pub jobs_stored: u64,
 }
 
-/// `GET /api/health`: liveness and version.
+/// `GET /api/health`: liveness, version and the job store's disk usage.
 #[utoipa::path(get, path = "/api/health", tag = "api", responses((status = 200, body = Health)))]
-pub async fn health() -> Json<Health> {
-    Json(Health {
+pub async fn health(State(state): State<AppState>) -> Result<Json<Health>, ApiError> {
+    let jobs = Arc::clone(&state.jobs);
+    let (jobs_stored, disk_bytes) = tokio::task::spawn_blocking(move || jobs.disk())
+        .await
+        .map_err(ApiError::internal)??;
+    Ok(Json(Health {
         status: "ok".into(),
         version: env!("CARGO_PKG_VERSION").into(),
-    })
+        disk_bytes,
+        jobs_stored,
+    }))
 }
 
 /// One entry of `GET /api/architectures`.
@@ -145,7 +348,10 @@ pub struct SimulateRequest {
         (status = 422, body = ErrorEnvelope),
     )
 )]
-pub async fn simulate(ApiJson(request): ApiJson<SimulateRequest>) -> Result<Json<Value>, ApiError> {
+pub async fn simulate(
+    State(state): State<AppState>,
+    ApiJson(request): ApiJson<SimulateRequest>,
+) -> Result<Json<Value>, ApiError> {
     let arch = ArchId::parse(&request.arch)?;
     let cycle = Cycle::builtin(&request.cycle)?;
     let base = preset(arch)?;
@@ -159,10 +365,16 @@ pub async fn simulate(ApiJson(request): ApiJson<SimulateRequest>) -> Result<Json
         record_trace: request.trace,
         ..defaults
     };
-    // A run is CPU-bound for milliseconds to seconds: keep it off the async workers.
-    let result = tokio::task::spawn_blocking(move || run_simulation(&vehicle, &cycle, &options))
-        .await
-        .map_err(ApiError::internal)??;
+    let work = match options.method {
+        Method::Dynamic => Work::Dynamic,
+        _ => Work::Kinematic,
+    };
+    // A run is CPU-bound for milliseconds to seconds: off the async workers, and only as many
+    // at once as the admission has slots.
+    let result = state
+        .admission
+        .run(work, move || run_simulation(&vehicle, &cycle, &options))
+        .await??;
     let mut body = serde_json::to_value(&result.summary).map_err(ApiError::internal)?;
     if let Value::Object(map) = &mut body {
         // The run's validity is in `validity`; `valid` repeats its verdict at the top so that a
@@ -247,12 +459,29 @@ impl From<CompareRow> for CompareEntry {
     }
 }
 
-/// The paper's Table 1 computed with the kinematic method, once per process.
+static COMPARE_COMPUTATIONS: AtomicUsize = AtomicUsize::new(0);
+
+/// How many times this process computed the Table 1 (1 at most once it succeeded).
+pub fn compare_computations() -> usize {
+    COMPARE_COMPUTATIONS.load(Ordering::Relaxed)
+}
+
+/// The paper's Table 1 computed with the kinematic method, once per process: concurrent first
+/// calls wait for the one computing it (single flight); a failed computation is tried again by
+/// the next call.
 pub fn compare_table() -> Result<&'static [CompareEntry], sim_core::SimError> {
     static TABLE: OnceLock<Vec<CompareEntry>> = OnceLock::new();
+    static COMPUTING: Mutex<()> = Mutex::new(());
     if let Some(t) = TABLE.get() {
         return Ok(t);
     }
+    let _one = COMPUTING
+        .lock()
+        .unwrap_or_else(|poisoned| poisoned.into_inner());
+    if let Some(t) = TABLE.get() {
+        return Ok(t);
+    }
+    COMPARE_COMPUTATIONS.fetch_add(1, Ordering::Relaxed);
     let rows = compare(Method::Kinematic)?;
     Ok(TABLE.get_or_init(|| rows.into_iter().map(CompareEntry::from).collect()))
 }
@@ -265,10 +494,21 @@ pub fn compare_table() -> Result<&'static [CompareEntry], sim_core::SimError> {
     tag = "api",
     responses((status = 200, body = Vec<CompareEntry>))
 )]
-pub async fn compare_architectures() -> Result<Json<Vec<CompareEntry>>, ApiError> {
-    // Computed once (about a second); later calls return the cached table.
-    let table = tokio::task::spawn_blocking(compare_table)
-        .await
-        .map_err(ApiError::internal)??;
+pub async fn compare_architectures(
+    State(state): State<AppState>,
+) -> Result<Json<Vec<CompareEntry>>, ApiError> {
+    // Computed once (seconds); concurrent first calls share that one computation and take one
+    // admission slot between them; later calls return the cached table.
+    static TABLE: tokio::sync::OnceCell<&'static [CompareEntry]> =
+        tokio::sync::OnceCell::const_new();
+    let table = TABLE
+        .get_or_try_init(|| async {
+            state
+                .admission
+                .run(Work::Compare, compare_table)
+                .await?
+                .map_err(ApiError::from)
+        })
+        .await?;
     Ok(Json(table.to_vec()))
 }

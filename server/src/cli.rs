@@ -264,6 +264,63 @@ pub struct ServeArgs {
     /// Threads evaluating designs (default: one per core).
     #[arg(long, value_name = "N", default_value_t = 0)]
     pub eval_threads: usize,
+    /// Simulations (`/api/simulate`, `/api/compare`) run at once (default: one per core).
+    #[arg(long, value_name = "N", default_value_t = 0)]
+    pub compute_slots: usize,
+    /// Simulations that may wait for a slot; one more is answered 503 with `Retry-After`.
+    #[arg(long, value_name = "N", default_value_t = 16)]
+    pub compute_waiting: usize,
+    /// Open connections; past it the oldest idle one is closed (or, all busy, the new one
+    /// answered 503).
+    #[arg(long, value_name = "N", default_value_t = 256, value_parser = clap::value_parser!(u32).range(1..=100_000))]
+    pub max_connections: u32,
+    /// Seconds a client has to send a request's headers (and to start its next request on a
+    /// kept-alive connection) before the connection is closed.
+    #[arg(long, value_name = "S", default_value_t = 10, value_parser = clap::value_parser!(u64).range(1..=3600))]
+    pub header_timeout: u64,
+    /// Seconds a request may take (body and handler; a streamed response is not limited);
+    /// then 408.
+    #[arg(long, value_name = "S", default_value_t = 120, value_parser = clap::value_parser!(u64).range(1..=86_400))]
+    pub request_timeout: u64,
+    /// API key `NAME:SECRET` (repeatable; `HEVLAB_API_KEYS` takes a comma-separated list).
+    /// With keys, every API call needs one and each key sees only its own jobs. Required to
+    /// listen on a non-loopback address.
+    #[arg(
+        long = "api-key",
+        value_name = "NAME:SECRET",
+        env = "HEVLAB_API_KEYS",
+        value_delimiter = ',',
+        hide_env_values = true
+    )]
+    pub api_keys: Vec<crate::serving::ApiKey>,
+    /// Also accept this `Host` name (repeatable; `*` accepts any). The loopback names and the
+    /// listening address are always accepted.
+    #[arg(long = "allow-host", value_name = "NAME")]
+    pub allow_hosts: Vec<String>,
+    /// Allow cross-origin requests from this origin, e.g. `https://lab.example` (repeatable;
+    /// default none).
+    #[arg(long = "cors-origin", value_name = "ORIGIN")]
+    pub cors_origins: Vec<String>,
+    /// Largest sizing job, in kinematic-evaluation equivalents (planned evaluations, a dynamic
+    /// one counting 8).
+    #[arg(long, value_name = "N", default_value_t = 4000)]
+    pub max_job_cost: u64,
+    /// Sizing jobs one client (API key, or address without keys) may have queued or running.
+    #[arg(long, value_name = "N", default_value_t = 4, value_parser = clap::value_parser!(u32).range(1..))]
+    pub jobs_per_client: u32,
+    /// Finished jobs kept (newest first); older ones are deleted.
+    #[arg(long, value_name = "N", default_value_t = 1000)]
+    pub keep_jobs: usize,
+    /// Days a finished job is kept.
+    #[arg(long, value_name = "DAYS", default_value_t = 30, value_parser = clap::value_parser!(u64).range(1..=36_500))]
+    pub keep_days: u64,
+    /// Seconds a stop (SIGINT, SIGTERM) waits for running jobs to re-queue and connections to
+    /// close.
+    #[arg(long, value_name = "S", default_value_t = 10)]
+    pub shutdown_grace: u64,
+    /// Log level: error, warn, info (one structured line per request) or debug.
+    #[arg(long, value_name = "LEVEL", env = "HEVLAB_LOG", default_value = "info")]
+    pub log: tracing_subscriber::filter::LevelFilter,
 }
 
 /// Why a command failed; printed as `error: ...` with exit status 1.
@@ -904,12 +961,48 @@ fn emit(text: &str) {
 }
 
 fn serve(args: ServeArgs) -> Result<(), CliError> {
+    // Logs go to stderr; a second subscriber (tests calling `run` twice) is not an error.
+    let _ = tracing_subscriber::fmt()
+        .with_writer(std::io::stderr)
+        .with_max_level(args.log)
+        .with_target(false)
+        .try_init();
     if !args.web_dir.join("index.html").is_file() {
         eprintln!(
             "warning: no web bundle in {} (run `cargo xtask run`); serving the API and a help page",
             args.web_dir.display()
         );
     }
+    if !args.addr.ip().is_loopback() && args.api_keys.is_empty() {
+        return Err(CliError::Usage(format!(
+            "{} is not a loopback address: anyone on the network could run and read jobs; \
+             give at least one --api-key NAME:SECRET (or HEVLAB_API_KEYS)",
+            args.addr
+        )));
+    }
+    let mut allowed_hosts: Vec<String> = crate::serving::LOOPBACK_HOSTS
+        .iter()
+        .map(|h| h.to_string())
+        .collect();
+    allowed_hosts.push(args.addr.ip().to_string());
+    allowed_hosts.extend(args.allow_hosts);
+    let options = crate::serving::ServerOptions {
+        compute_slots: args.compute_slots,
+        compute_waiting: args.compute_waiting,
+        max_connections: args.max_connections as usize,
+        header_read_timeout: std::time::Duration::from_secs(args.header_timeout),
+        request_timeout: std::time::Duration::from_secs(args.request_timeout),
+        api_keys: args.api_keys,
+        allowed_hosts,
+        cors_origins: args.cors_origins,
+        jobs: crate::jobs::JobsPolicy {
+            max_job_cost: args.max_job_cost,
+            per_client_jobs: args.jobs_per_client as usize,
+            keep_finished: args.keep_jobs,
+            keep_for: std::time::Duration::from_secs(args.keep_days * 24 * 3600),
+        },
+    };
+    let grace = std::time::Duration::from_secs(args.shutdown_grace);
     let runtime = tokio::runtime::Runtime::new().map_err(|error| CliError::Io {
         action: "cannot start the async runtime".into(),
         error,
@@ -925,7 +1018,7 @@ fn serve(args: ServeArgs) -> Result<(), CliError> {
             action: "no local address".into(),
             error,
         })?;
-        let state = AppState::new(
+        let state = AppState::with_options(
             args.web_dir,
             args.data_dir,
             JobsConfig {
@@ -933,22 +1026,45 @@ fn serve(args: ServeArgs) -> Result<(), CliError> {
                 queue: args.queue,
                 eval_threads: args.eval_threads,
             },
+            options,
         )
         .map_err(CliError::Usage)?;
         emit(&format!("hevlab listening on http://{local}/"));
-        axum::serve(listener, app(state))
-            .with_graceful_shutdown(async {
-                // If the signal handler cannot be installed, run until killed.
-                if tokio::signal::ctrl_c().await.is_err() {
-                    std::future::pending::<()>().await;
-                }
-            })
+        let router = app(state.clone());
+        crate::serving::serve(listener, router, state, stop_signal(), grace)
             .await
             .map_err(|error| CliError::Io {
                 action: "server failed".into(),
                 error,
-            })
+            })?;
+        tracing::info!("stopped");
+        Ok(())
     })
+}
+
+/// Completes on SIGINT (Ctrl-C) or SIGTERM (what systemd and container runtimes send).
+async fn stop_signal() {
+    let interrupt = async {
+        // If the handler cannot be installed, this signal never stops the server.
+        if tokio::signal::ctrl_c().await.is_err() {
+            std::future::pending::<()>().await;
+        }
+    };
+    #[cfg(unix)]
+    let terminate = async {
+        match tokio::signal::unix::signal(tokio::signal::unix::SignalKind::terminate()) {
+            Ok(mut term) => {
+                term.recv().await;
+            }
+            Err(_) => std::future::pending::<()>().await,
+        }
+    };
+    #[cfg(not(unix))]
+    let terminate = std::future::pending::<()>();
+    tokio::select! {
+        () = interrupt => tracing::info!("SIGINT: stopping"),
+        () = terminate => tracing::info!("SIGTERM: stopping"),
+    }
 }
 
 #[cfg(test)]

@@ -48,6 +48,18 @@ pub enum ApiError {
         /// Suggested wait, s (the `Retry-After` header).
         retry_after_s: u64,
     },
+    /// Too much work already: 503 when the server's compute pool is full, 429 when this client
+    /// holds its share; `Retry-After` is estimated from the work ahead.
+    Busy {
+        /// 503 or 429.
+        status: StatusCode,
+        /// `overloaded` (503) or `client_share` (429).
+        kind: &'static str,
+        /// What is full.
+        message: String,
+        /// Suggested wait, s (the `Retry-After` header).
+        retry_after_s: u64,
+    },
     /// The request body is not JSON, or not the expected shape; status from the rejection.
     Body {
         /// HTTP status: 400 malformed, 413 too large, 415 wrong content type, 422 wrong shape.
@@ -99,7 +111,7 @@ impl ApiError {
             ApiError::Sim(_) | ApiError::UnknownField { .. } | ApiError::InvalidBody { .. } => {
                 StatusCode::UNPROCESSABLE_ENTITY
             }
-            ApiError::Body { status, .. } => *status,
+            ApiError::Body { status, .. } | ApiError::Busy { status, .. } => *status,
             ApiError::NotFound { .. } => StatusCode::NOT_FOUND,
             ApiError::Conflict(_) => StatusCode::CONFLICT,
             ApiError::QueueFull { .. } => StatusCode::TOO_MANY_REQUESTS,
@@ -165,7 +177,9 @@ impl ApiError {
                 allowed: Some(format!("at most {} bytes", crate::BODY_LIMIT_BYTES)),
                 ..plain(kind, message.clone())
             },
-            ApiError::Body { kind, message, .. } => plain(kind, message.clone()),
+            ApiError::Body { kind, message, .. } | ApiError::Busy { kind, message, .. } => {
+                plain(kind, message.clone())
+            }
             ApiError::NotFound { what, id } => ErrorBody {
                 value: Some(id.clone()),
                 ..plain("unknown_id", format!("no {what} with id `{id}`"))
@@ -195,9 +209,29 @@ fn sim_kind(e: &SimError) -> &'static str {
     }
 }
 
+/// Longest id echoed back in an error; a longer one is cut (the echo of a 500 KB name must not
+/// be a 1 MB error).
+pub const ECHO_LIMIT_CHARS: usize = 64;
+
+/// `text` cut to [`ECHO_LIMIT_CHARS`] characters, saying how long it was.
+pub fn truncate_echo(text: &str) -> String {
+    if text.chars().count() <= ECHO_LIMIT_CHARS {
+        return text.to_string();
+    }
+    let head: String = text.chars().take(ECHO_LIMIT_CHARS).collect();
+    format!("{head}... ({} bytes)", text.len())
+}
+
 impl From<SimError> for ApiError {
     fn from(e: SimError) -> Self {
-        ApiError::Sim(e)
+        match e {
+            SimError::UnknownId { kind, id, known } => ApiError::Sim(SimError::UnknownId {
+                kind,
+                id: truncate_echo(&id),
+                known,
+            }),
+            e => ApiError::Sim(e),
+        }
     }
 }
 
@@ -229,7 +263,9 @@ impl IntoResponse for ApiError {
     fn into_response(self) -> Response {
         let mut response =
             (self.status(), Json(ErrorEnvelope { error: self.body() })).into_response();
-        if let ApiError::QueueFull { retry_after_s, .. } = self {
+        if let ApiError::QueueFull { retry_after_s, .. } | ApiError::Busy { retry_after_s, .. } =
+            self
+        {
             response
                 .headers_mut()
                 .insert(header::RETRY_AFTER, HeaderValue::from(retry_after_s));

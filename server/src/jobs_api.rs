@@ -5,10 +5,11 @@ use crate::error::{ApiError, ErrorEnvelope};
 use crate::extract::ApiJson;
 use crate::jobs::{CancelOutcome, JobCreated, JobSummary, JobView, Jobs, Snapshot};
 use crate::optimize::OptimizeRequest;
+use crate::serving::Client;
 use crate::store::Status;
 use crate::AppState;
 use axum::extract::rejection::QueryRejection;
-use axum::extract::{Path, Query, State};
+use axum::extract::{Extension, Path, Query, State};
 use axum::http::{header, StatusCode};
 use axum::response::sse::{Event, KeepAlive, Sse};
 use axum::response::{IntoResponse, Response};
@@ -34,8 +35,18 @@ async fn blocking<T: Send + 'static>(
 fn not_found(id: &str) -> ApiError {
     ApiError::NotFound {
         what: "job",
-        id: id.into(),
+        id: crate::error::truncate_echo(id),
     }
+}
+
+/// The client the layers recognized (in-process calls that skip them act locally).
+fn client_of(client: Option<Extension<Client>>) -> Client {
+    client.map_or_else(Client::local, |Extension(c)| c)
+}
+
+/// Whose jobs a client sees: its own with API keys on, every job without.
+fn scope(state: &AppState, client: &Client) -> Option<String> {
+    (!state.options.api_keys.is_empty()).then(|| client.owner.clone())
 }
 
 /// `POST /optimize`: validates and queues a sizing job.
@@ -50,15 +61,18 @@ fn not_found(id: &str) -> ApiError {
         (status = 404, description = "Unknown architecture", body = ErrorEnvelope),
         (status = 413, description = "Body over the limit", body = ErrorEnvelope),
         (status = 422, description = "Unknown field, bad grid, invalid physics", body = ErrorEnvelope),
-        (status = 429, description = "Queue full; see `Retry-After`", body = ErrorEnvelope,
+        (status = 429, description = "Queue full, or this client holds its share of it; see `Retry-After`", body = ErrorEnvelope,
          headers(("Retry-After" = u64, description = "seconds"))),
+        (status = 503, description = "The server is stopping", body = ErrorEnvelope),
     )
 )]
 pub async fn submit(
     State(state): State<AppState>,
+    client: Option<Extension<Client>>,
     ApiJson(request): ApiJson<OptimizeRequest>,
 ) -> Result<Response, ApiError> {
-    let created = blocking(&state.jobs, move |jobs| jobs.submit(&request)).await?;
+    let client = client_of(client);
+    let created = blocking(&state.jobs, move |jobs| jobs.submit(&request, &client)).await?;
     let location = format!("/optimize/{}", created.id);
     Ok((
         StatusCode::ACCEPTED,
@@ -87,8 +101,10 @@ pub struct ListQuery {
 )]
 pub async fn list(
     State(state): State<AppState>,
+    client: Option<Extension<Client>>,
     query: Result<Query<ListQuery>, QueryRejection>,
 ) -> Result<Json<Vec<JobSummary>>, ApiError> {
+    let owner = scope(&state, &client_of(client));
     let Query(query) = query.map_err(|e| ApiError::InvalidBody {
         field: "limit".into(),
         message: e.body_text(),
@@ -98,7 +114,7 @@ pub async fn list(
         return Err(sim_core::SimError::invalid("limit", limit, "1..=1000").into());
     }
     Ok(Json(
-        blocking(&state.jobs, move |jobs| jobs.list(limit)).await?,
+        blocking(&state.jobs, move |jobs| jobs.list(limit, owner.as_deref())).await?,
     ))
 }
 
@@ -112,10 +128,12 @@ pub async fn list(
 )]
 pub async fn get_job(
     State(state): State<AppState>,
+    client: Option<Extension<Client>>,
     Path(id): Path<String>,
 ) -> Result<Json<JobView>, ApiError> {
+    let owner = scope(&state, &client_of(client));
     let key = id.clone();
-    blocking(&state.jobs, move |jobs| jobs.get(&key))
+    blocking(&state.jobs, move |jobs| jobs.get(&key, owner.as_deref()))
         .await?
         .map(Json)
         .ok_or_else(|| not_found(&id))
@@ -127,34 +145,47 @@ pub struct CancelAnswer {
     /// Job id.
     pub id: String,
     /// `cancelled` for a job that was waiting; `running` for one asked to stop (it becomes
-    /// `cancelled` within one design evaluation).
+    /// `cancelled` within one design evaluation); the final status of a deleted job.
     pub status: Status,
+    /// Whether the job (finished) was deleted from the store.
+    #[serde(default)]
+    pub deleted: bool,
 }
 
-/// `DELETE /optimize/{id}`: cancels a queued or running job.
+/// `DELETE /optimize/{id}`: cancels a queued or running job; deletes a finished one.
 #[utoipa::path(
     delete,
     path = "/optimize/{id}",
     tag = "optimize",
     params(("id" = String, Path, description = "Job id")),
     responses(
-        (status = 200, description = "Was queued, now cancelled", body = CancelAnswer),
+        (status = 200, description = "Was queued, now cancelled; or was finished, now deleted", body = CancelAnswer),
         (status = 202, description = "Running; it stops shortly", body = CancelAnswer),
         (status = 404, body = ErrorEnvelope),
-        (status = 409, description = "Already finished", body = ErrorEnvelope),
     )
 )]
 pub async fn cancel(
     State(state): State<AppState>,
+    client: Option<Extension<Client>>,
     Path(id): Path<String>,
 ) -> Result<Response, ApiError> {
+    let owner = scope(&state, &client_of(client));
     let key = id.clone();
-    let outcome = blocking(&state.jobs, move |jobs| jobs.cancel(&key)).await?;
-    let (code, status) = match outcome {
-        CancelOutcome::Cancelled => (StatusCode::OK, Status::Cancelled),
-        CancelOutcome::Requested => (StatusCode::ACCEPTED, Status::Running),
+    let outcome = blocking(&state.jobs, move |jobs| jobs.cancel(&key, owner.as_deref())).await?;
+    let (code, status, deleted) = match outcome {
+        CancelOutcome::Cancelled => (StatusCode::OK, Status::Cancelled, false),
+        CancelOutcome::Requested => (StatusCode::ACCEPTED, Status::Running, false),
+        CancelOutcome::Deleted(status) => (StatusCode::OK, status, true),
     };
-    Ok((code, Json(CancelAnswer { id, status })).into_response())
+    Ok((
+        code,
+        Json(CancelAnswer {
+            id,
+            status,
+            deleted,
+        }),
+    )
+        .into_response())
 }
 
 fn event(snapshot: &Snapshot) -> Event {
@@ -204,8 +235,18 @@ fn live_events(rx: watch::Receiver<Snapshot>) -> BoxStream<'static, Result<Event
 )]
 pub async fn events(
     State(state): State<AppState>,
+    client: Option<Extension<Client>>,
     Path(id): Path<String>,
 ) -> Result<Response, ApiError> {
+    if let Some(owner) = scope(&state, &client_of(client)) {
+        let key = id.clone();
+        let mine = blocking(&state.jobs, move |jobs| jobs.get(&key, Some(&owner)))
+            .await?
+            .is_some();
+        if !mine {
+            return Err(not_found(&id));
+        }
+    }
     let stream = match state.jobs.subscribe(&id) {
         Some(rx) => live_events(rx),
         None => {
@@ -216,6 +257,11 @@ pub async fn events(
             stream::iter([Ok(event(&snapshot))]).boxed()
         }
     };
+    // A stopping server ends every stream (the client reconnects to the next server).
+    let mut stopping = state.shutdown.subscribe();
+    let stream = stream.take_until(async move {
+        let _ = stopping.wait_for(|stop| *stop).await;
+    });
     Ok(Sse::new(stream)
         .keep_alive(KeepAlive::default())
         .into_response())

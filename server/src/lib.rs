@@ -16,15 +16,18 @@ pub mod overrides;
 pub mod store;
 pub mod table;
 
+pub mod serving;
+
 use axum::extract::DefaultBodyLimit;
 use axum::http::StatusCode;
 use axum::response::Html;
 use axum::routing::{get, post};
 use axum::Router;
 use jobs::{Jobs, JobsConfig};
+use serving::ServerOptions;
 use std::path::PathBuf;
 use std::sync::Arc;
-use tower_http::services::ServeDir;
+use tokio::sync::watch;
 
 /// Largest accepted request body. A vehicle document is about 2 KB; a custom drive cycle of a
 /// few thousand rows fits easily.
@@ -39,25 +42,58 @@ pub struct AppState {
     pub data_dir: PathBuf,
     /// The sizing jobs.
     pub jobs: Arc<Jobs>,
+    /// Admission control of the endpoints that compute (`/api/simulate`, `/api/compare`).
+    pub admission: Arc<api::Admission>,
+    /// Limits, keys and allowed hosts.
+    pub options: Arc<ServerOptions>,
+    /// Request and connection counters for `/metrics`.
+    pub metrics: Arc<serving::Metrics>,
+    /// Becomes `true` when the server stops: event streams end.
+    pub shutdown: Arc<watch::Sender<bool>>,
 }
 
 impl AppState {
     /// Creates `data_dir` if needed, opens the job store in it (queueing the jobs a previous
-    /// server left unfinished) and starts the job workers.
+    /// server left unfinished) and starts the job workers; every limit at its default.
     pub fn new(web_dir: PathBuf, data_dir: PathBuf, jobs: JobsConfig) -> Result<AppState, String> {
+        AppState::with_options(web_dir, data_dir, jobs, ServerOptions::default())
+    }
+
+    /// [`AppState::new`] with the given limits, keys and hosts.
+    pub fn with_options(
+        web_dir: PathBuf,
+        data_dir: PathBuf,
+        jobs: JobsConfig,
+        options: ServerOptions,
+    ) -> Result<AppState, String> {
         std::fs::create_dir_all(&data_dir)
             .map_err(|e| format!("cannot create data dir {}: {e}", data_dir.display()))?;
-        let jobs = Jobs::start(&data_dir, jobs)?;
+        let jobs = Jobs::start_with(&data_dir, jobs, options.jobs.clone())?;
         Ok(AppState {
             web_dir,
             data_dir,
             jobs,
+            admission: Arc::new(api::Admission::new(
+                options.compute_slots,
+                options.compute_waiting,
+            )),
+            options: Arc::new(options),
+            metrics: Arc::new(serving::Metrics::default()),
+            shutdown: Arc::new(watch::Sender::new(false)),
         })
+    }
+
+    /// Starts stopping: event streams end, running jobs go back to the queue (without spending
+    /// an attempt) and the workers take no new job. Blocking (waits for the running jobs to
+    /// stop, at most `grace`).
+    pub fn begin_shutdown(&self, grace: std::time::Duration) {
+        self.shutdown.send_replace(true);
+        self.jobs.shutdown(grace);
     }
 }
 
 /// The application: the JSON API under `/api`, the sizing jobs under `/optimize` (also
-/// reachable as `/api/optimize`), and the web bundle for every other path.
+/// reachable as `/api/optimize`), `/metrics`, and the web bundle for every other path.
 ///
 /// When `web_dir` holds no `index.html`, every non-API path answers a short page saying how to
 /// build the bundle.
@@ -82,13 +118,17 @@ pub fn app(state: AppState) -> Router {
     let router = Router::new()
         .nest("/api", api)
         .nest("/optimize", optimize())
+        .route("/metrics", get(serving::metrics))
         .with_state(state.clone());
     let router = if state.web_dir.join("index.html").is_file() {
-        router.fallback_service(ServeDir::new(&state.web_dir))
+        router.fallback_service(serving::static_files(&state.web_dir))
     } else {
         router.fallback(missing_bundle)
     };
-    router.layer(DefaultBodyLimit::max(BODY_LIMIT_BYTES))
+    serving::layers(
+        router.layer(DefaultBodyLimit::max(BODY_LIMIT_BYTES)),
+        &state,
+    )
 }
 
 async fn api_not_found() -> error::ApiError {

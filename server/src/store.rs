@@ -99,6 +99,8 @@ pub struct JobRow {
     pub started_ms: Option<i64>,
     /// End.
     pub finished_ms: Option<i64>,
+    /// Who made it: the API key's name, `""` without keys.
+    pub owner: String,
 }
 
 /// What [`Store::open`] found of the previous server's unfinished jobs.
@@ -108,6 +110,17 @@ pub struct Recovery {
     pub requeued: Vec<String>,
     /// Jobs that had already been started [`MAX_ATTEMPTS`] times, now failed.
     pub abandoned: Vec<String>,
+}
+
+enum StoreError {
+    Sql(rusqlite::Error),
+    Foreign(String),
+}
+
+impl From<rusqlite::Error> for StoreError {
+    fn from(e: rusqlite::Error) -> Self {
+        StoreError::Sql(e)
+    }
 }
 
 /// The job store.
@@ -149,8 +162,12 @@ CREATE TABLE IF NOT EXISTS jobs (
 CREATE INDEX IF NOT EXISTS jobs_status ON jobs (status);
 ";
 
+/// `PRAGMA application_id` of a hevlab job store ("HEVj"): a SQLite file of another program
+/// is refused instead of having a `jobs` table added to it.
+pub const APPLICATION_ID: i32 = 0x4845_566a;
+
 const COLUMNS: &str = "id, arch, request, status, done, total, attempts, summary, error, \
-                       created_ms, started_ms, finished_ms";
+                       created_ms, started_ms, finished_ms, owner";
 
 fn row(r: &rusqlite::Row<'_>, with_result: bool) -> rusqlite::Result<JobRow> {
     let status: String = r.get(3)?;
@@ -167,7 +184,8 @@ fn row(r: &rusqlite::Row<'_>, with_result: bool) -> rusqlite::Result<JobRow> {
         created_ms: r.get(9)?,
         started_ms: r.get(10)?,
         finished_ms: r.get(11)?,
-        result: if with_result { r.get(12)? } else { None },
+        owner: r.get(12)?,
+        result: if with_result { r.get(13)? } else { None },
     })
 }
 
@@ -175,21 +193,74 @@ impl Store {
     /// Opens (or creates) the store in `data_dir` and recovers the previous server's
     /// unfinished jobs: queued or running ones go back to `queued` (progress reset), except
     /// those already started [`MAX_ATTEMPTS`] times, which fail with the reason.
-    pub fn open(data_dir: &Path) -> rusqlite::Result<(Store, Recovery)> {
-        let mut conn = Connection::open(data_dir.join(DB_FILE))?;
-        conn.busy_timeout(Duration::from_secs(5))?;
-        // WAL: readers never wait for the writer; FULL: a committed transaction survives a
-        // power cut, not only a crash of this process.
-        conn.pragma_update(None, "journal_mode", "WAL")?;
-        conn.pragma_update(None, "synchronous", "FULL")?;
-        conn.execute_batch(SCHEMA)?;
-        let recovery = Store::recover(&mut conn)?;
+    ///
+    /// A file that is not a hevlab job store (0 bytes, another program's SQLite database, not
+    /// SQLite at all) is refused with what it is, and left untouched.
+    pub fn open(data_dir: &Path) -> Result<(Store, Recovery), String> {
+        let path = data_dir.join(DB_FILE);
+        if let Ok(meta) = std::fs::metadata(&path) {
+            if meta.len() == 0 {
+                return Err(format!(
+                    "{} is empty (0 bytes), not a hevlab job store; move it away to start a new store",
+                    path.display()
+                ));
+            }
+        }
+        let fresh = !path.exists();
+        let mut conn = Connection::open(&path).map_err(|e| e.to_string())?;
+        Store::prepare(&mut conn, fresh).map_err(|e| match e {
+            StoreError::Sql(e) => format!("{}: {e}", path.display()),
+            StoreError::Foreign(what) => format!(
+                "{} is not a hevlab job store ({what}); move it away to start a new store",
+                path.display()
+            ),
+        })?;
+        let recovery = Store::recover(&mut conn).map_err(|e| e.to_string())?;
         Ok((
             Store {
                 conn: Mutex::new(conn),
             },
             recovery,
         ))
+    }
+
+    fn prepare(conn: &mut Connection, fresh: bool) -> Result<(), StoreError> {
+        conn.busy_timeout(Duration::from_secs(5))?;
+        let app_id: i32 = conn.pragma_query_value(None, "application_id", |r| r.get(0))?;
+        let tables: Vec<String> = {
+            let mut stmt = conn.prepare(
+                "SELECT name FROM sqlite_master WHERE type = 'table' AND name NOT LIKE 'sqlite_%'",
+            )?;
+            let names = stmt
+                .query_map([], |r| r.get(0))?
+                .collect::<rusqlite::Result<Vec<String>>>()?;
+            names
+        };
+        if app_id != 0 && app_id != APPLICATION_ID {
+            return Err(StoreError::Foreign(format!(
+                "a SQLite database of another program, application id {app_id:#x}"
+            )));
+        }
+        if app_id == 0 && !fresh && !tables.is_empty() && !tables.iter().any(|t| t == "jobs") {
+            return Err(StoreError::Foreign(format!(
+                "a SQLite database with the tables {}",
+                tables.join(", ")
+            )));
+        }
+        // WAL: readers never wait for the writer; FULL: a committed transaction survives a
+        // power cut, not only a crash of this process.
+        conn.pragma_update(None, "journal_mode", "WAL")?;
+        conn.pragma_update(None, "synchronous", "FULL")?;
+        conn.execute_batch(SCHEMA)?;
+        let has_owner = conn
+            .prepare("SELECT 1 FROM pragma_table_info('jobs') WHERE name = 'owner'")?
+            .exists([])?;
+        if !has_owner {
+            // Stores written before API keys: their jobs belong to nobody in particular.
+            conn.execute_batch("ALTER TABLE jobs ADD COLUMN owner TEXT NOT NULL DEFAULT ''")?;
+        }
+        conn.pragma_update(None, "application_id", APPLICATION_ID)?;
+        Ok(())
     }
 
     fn recover(conn: &mut Connection) -> rusqlite::Result<Recovery> {
@@ -243,10 +314,23 @@ impl Store {
         total: u64,
         created_ms: i64,
     ) -> rusqlite::Result<()> {
+        self.insert_owned(id, arch, request, total, created_ms, "")
+    }
+
+    /// Stores a new queued job made by `owner`.
+    pub fn insert_owned(
+        &self,
+        id: &str,
+        arch: &str,
+        request: &str,
+        total: u64,
+        created_ms: i64,
+        owner: &str,
+    ) -> rusqlite::Result<()> {
         self.conn().execute(
-            "INSERT INTO jobs (id, arch, request, status, total, created_ms)
-             VALUES (?1, ?2, ?3, 'queued', ?4, ?5)",
-            params![id, arch, request, total, created_ms],
+            "INSERT INTO jobs (id, arch, request, status, total, created_ms, owner)
+             VALUES (?1, ?2, ?3, 'queued', ?4, ?5, ?6)",
+            params![id, arch, request, total, created_ms, owner],
         )?;
         Ok(())
     }
@@ -264,14 +348,82 @@ impl Store {
 
     /// The newest `limit` jobs, newest first, without results.
     pub fn list(&self, limit: usize) -> rusqlite::Result<Vec<JobRow>> {
+        self.list_owned(limit, None)
+    }
+
+    /// The newest `limit` jobs of `owner` (every job for `None`), newest first.
+    pub fn list_owned(&self, limit: usize, owner: Option<&str>) -> rusqlite::Result<Vec<JobRow>> {
         let conn = self.conn();
         let mut stmt = conn.prepare(&format!(
-            "SELECT {COLUMNS}, NULL FROM jobs ORDER BY seq DESC LIMIT ?1"
+            "SELECT {COLUMNS}, NULL FROM jobs WHERE ?2 IS NULL OR owner = ?2
+             ORDER BY seq DESC LIMIT ?1"
         ))?;
         let rows = stmt
-            .query_map([limit as i64], |r| row(r, false))?
+            .query_map(params![limit as i64, owner], |r| row(r, false))?
             .collect::<rusqlite::Result<Vec<_>>>()?;
         Ok(rows)
+    }
+
+    /// Puts a running job back in the queue without counting its attempt (the server is
+    /// stopping, the job did nothing wrong). Returns whether it was running.
+    pub fn requeue(&self, id: &str) -> rusqlite::Result<bool> {
+        let changed = self.conn().execute(
+            "UPDATE jobs SET status = 'queued', done = 0, started_ms = NULL,
+                 attempts = MAX(attempts - 1, 0)
+             WHERE id = ?1 AND status = 'running'",
+            [id],
+        )?;
+        Ok(changed == 1)
+    }
+
+    /// Deletes a finished job; returns whether there was one.
+    pub fn delete_finished(&self, id: &str) -> rusqlite::Result<bool> {
+        let changed = self.conn().execute(
+            "DELETE FROM jobs WHERE id = ?1 AND status IN ('done', 'failed', 'cancelled')",
+            [id],
+        )?;
+        Ok(changed == 1)
+    }
+
+    /// Deletes the finished jobs that ended before `finished_before_ms`, and the oldest
+    /// finished ones beyond the newest `keep`; returns how many went.
+    pub fn prune(&self, finished_before_ms: i64, keep: usize) -> rusqlite::Result<usize> {
+        let conn = self.conn();
+        let old = conn.execute(
+            "DELETE FROM jobs WHERE status IN ('done', 'failed', 'cancelled')
+                 AND finished_ms < ?1",
+            [finished_before_ms],
+        )?;
+        let extra = conn.execute(
+            "DELETE FROM jobs WHERE seq IN (
+                 SELECT seq FROM jobs WHERE status IN ('done', 'failed', 'cancelled')
+                 ORDER BY seq DESC LIMIT -1 OFFSET ?1)",
+            [keep as i64],
+        )?;
+        Ok(old + extra)
+    }
+
+    /// Bytes of the store's files (the database, its write-ahead log and shared memory).
+    pub fn disk_bytes(&self) -> u64 {
+        let conn = self.conn();
+        let Some(path) = conn.path().map(std::path::PathBuf::from) else {
+            return 0;
+        };
+        ["", "-wal", "-shm"]
+            .iter()
+            .filter_map(|suffix| {
+                let mut name = path.clone().into_os_string();
+                name.push(suffix);
+                std::fs::metadata(name).ok()
+            })
+            .map(|m| m.len())
+            .sum()
+    }
+
+    /// Stored jobs.
+    pub fn count(&self) -> rusqlite::Result<u64> {
+        self.conn()
+            .query_row("SELECT COUNT(*) FROM jobs", [], |r| r.get(0))
     }
 
     /// Marks a queued job running (one more attempt); `None` if it is no longer queued.
@@ -387,6 +539,70 @@ mod tests {
         let a = store.get("a", false).expect("get").expect("exists");
         assert_eq!(a.status, Status::Failed);
         assert!(a.error.is_some_and(|e| e.contains("3 attempts")));
+        let _ = std::fs::remove_dir_all(dir);
+    }
+
+    #[test]
+    fn a_stop_requeues_a_running_job_without_spending_its_attempt() {
+        let dir = temp_dir("requeue");
+        let (store, _) = Store::open(&dir).expect("open");
+        store.insert("a", "b-isg", "{}", 5, 1).expect("insert");
+        assert!(store.start("a").expect("start").is_some());
+        assert!(store.requeue("a").expect("requeue"));
+        let a = store.get("a", false).expect("get").expect("exists");
+        assert_eq!((a.status, a.attempts), (Status::Queued, 0));
+        let _ = std::fs::remove_dir_all(dir);
+    }
+
+    #[test]
+    fn retention_keeps_the_newest_finished_jobs_and_every_unfinished_one() {
+        let dir = temp_dir("prune");
+        let (store, _) = Store::open(&dir).expect("open");
+        for (i, id) in ["a", "b", "c", "d"].iter().enumerate() {
+            store
+                .insert(id, "b-isg", "{}", 5, i as i64)
+                .expect("insert");
+        }
+        for id in ["a", "b", "c"] {
+            store
+                .finish_error(id, Status::Cancelled, "x")
+                .expect("finish");
+        }
+        assert_eq!(store.prune(0, 1).expect("prune"), 2);
+        let left: Vec<String> = store
+            .list(10)
+            .expect("list")
+            .into_iter()
+            .map(|r| r.id)
+            .collect();
+        assert_eq!(left, ["d", "c"]);
+        assert!(store.delete_finished("c").expect("delete"));
+        assert!(!store
+            .delete_finished("d")
+            .expect("a queued job is not deleted"));
+        let _ = std::fs::remove_dir_all(dir);
+    }
+
+    #[test]
+    fn an_empty_or_foreign_file_is_refused_and_left_alone() {
+        let dir = temp_dir("foreign");
+        std::fs::write(dir.join(DB_FILE), b"").expect("write");
+        let e = Store::open(&dir).expect_err("0 bytes");
+        assert!(e.contains("empty (0 bytes)"), "{e}");
+        assert_eq!(std::fs::metadata(dir.join(DB_FILE)).expect("meta").len(), 0);
+        std::fs::remove_file(dir.join(DB_FILE)).expect("rm");
+        {
+            let conn = Connection::open(dir.join(DB_FILE)).expect("sqlite");
+            conn.execute_batch("CREATE TABLE songs (title TEXT)")
+                .expect("table");
+        }
+        let e = Store::open(&dir).expect_err("foreign");
+        assert!(
+            e.contains("not a hevlab job store") && e.contains("songs"),
+            "{e}"
+        );
+        std::fs::write(dir.join(DB_FILE), b"not a database at all, just text").expect("write");
+        assert!(Store::open(&dir).is_err());
         let _ = std::fs::remove_dir_all(dir);
     }
 
