@@ -300,7 +300,7 @@ async fn serves_over_a_real_socket() {
     let mut stream = tokio::net::TcpStream::connect(addr).await.expect("connect");
     use tokio::io::{AsyncReadExt, AsyncWriteExt};
     stream
-        .write_all(b"GET /api/health HTTP/1.1\r\nHost: x\r\nConnection: close\r\n\r\n")
+        .write_all(b"GET /api/health HTTP/1.1\r\nHost: 127.0.0.1\r\nConnection: close\r\n\r\n")
         .await
         .expect("write");
     let mut text = String::new();
@@ -449,11 +449,16 @@ async fn a_small_job_runs_to_done_with_its_result_and_surface() {
         text.starts_with("event: status\ndata: {\"status\":\"done\""),
         "{text}"
     );
-    // Cancelling a finished job is a conflict.
-    let (status, error) =
+    // DELETE of a finished job deletes it (issue 12: nothing ever deleted a job).
+    let (status, answer) =
         error_of(&state, plain_request("DELETE", &format!("/optimize/{id}"))).await;
-    assert_eq!(status, StatusCode::CONFLICT);
-    assert_eq!(error["kind"], "conflict");
+    assert_eq!(status, StatusCode::OK, "{answer}");
+    assert_eq!(
+        (answer["status"].as_str(), answer["deleted"].as_bool()),
+        (Some("done"), Some(true))
+    );
+    let (status, _) = error_of(&state, plain_request("GET", &format!("/optimize/{id}"))).await;
+    assert_eq!(status, StatusCode::NOT_FOUND);
 }
 
 #[tokio::test]
