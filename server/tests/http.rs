@@ -450,8 +450,8 @@ async fn a_small_job_runs_to_done_with_its_result_and_surface() {
         "{text}"
     );
     // DELETE of a finished job deletes it (issue 12: nothing ever deleted a job).
-    let (status, answer) =
-        error_of(&state, plain_request("DELETE", &format!("/optimize/{id}"))).await;
+    let (status, _, answer) =
+        send_to(&state, plain_request("DELETE", &format!("/optimize/{id}"))).await;
     assert_eq!(status, StatusCode::OK, "{answer}");
     assert_eq!(
         (answer["status"].as_str(), answer["deleted"].as_bool()),
