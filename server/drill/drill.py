@@ -288,6 +288,11 @@ async def case_disk(binary, cycles):
     if status == 202:
         jid = json.loads(body)["id"]
         await request(srv.port, "DELETE", f"/optimize/{jid}")
+        for _ in range(200):
+            _, _, b, _ = await request(srv.port, "GET", f"/optimize/{jid}")
+            if json.loads(b).get("status") in ("done", "failed", "cancelled"):
+                break
+            await asyncio.sleep(0.05)
         delete_finished, _, _, _ = await request(srv.port, "DELETE", f"/optimize/{jid}")
     out = {
         "cycles": cycles,
@@ -348,7 +353,9 @@ async def case_static(binary):
 async def case_stop(binary, sig):
     """Case 6: a stop signal while a job runs and an SSE client follows it."""
     srv = Server(binary, ["--workers", "1", "--eval-threads", "1"])
-    status, _, body, _ = await request(srv.port, "POST", "/optimize", {"arch": "b-isg"})
+    # A 30 x 30 grid: about a thousand evaluations, tens of seconds on one thread.
+    status, _, body, _ = await request(srv.port, "POST", "/optimize",
+                                       {"arch": "b-isg", "grid": [30, 30]})
     jid = json.loads(body)["id"]
     for _ in range(200):
         _, _, b, _ = await request(srv.port, "GET", f"/optimize/{jid}")
@@ -384,8 +391,7 @@ async def case_stop(binary, sig):
     code = srv.proc.poll()
     srv.stop()
     # Restart on the same data and read the job's attempts.
-    again = Server(binary, ["--workers", "0" if False else "1", "--eval-threads", "1"],
-                   data_dir=srv.data_dir)
+    again = Server(binary, ["--workers", "1", "--eval-threads", "1"], data_dir=srv.data_dir)
     _, _, b, _ = await request(again.port, "GET", f"/optimize/{jid}")
     job = json.loads(b)
     again.cleanup()

@@ -848,7 +848,7 @@ async fn a_stop_requeues_the_running_job_and_ends_its_event_stream(signal: &str)
     };
     assert!(exit.success(), "{exit:?}");
     let (store, recovery) = server::store::Store::open(&dir).expect("the store opens");
-    assert_eq!(recovery.requeued, [id.clone()]);
+    assert_eq!(recovery.requeued, std::slice::from_ref(&id));
     let row = store.get(&id, false).expect("get").expect("the job");
     assert_eq!(
         (row.status, row.attempts),
