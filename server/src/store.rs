@@ -607,6 +607,29 @@ mod tests {
     }
 
     #[test]
+    fn a_store_written_before_owners_opens_and_its_jobs_belong_to_nobody() {
+        let dir = temp_dir("migrate");
+        {
+            // The schema before API keys: no `owner`, application id 0.
+            let conn = Connection::open(dir.join(DB_FILE)).expect("sqlite");
+            conn.execute_batch(SCHEMA).expect("old schema");
+            conn.execute(
+                "INSERT INTO jobs (id, arch, request, status, total, created_ms)
+                 VALUES ('a', 'b-isg', '{}', 'done', 5, 1)",
+                [],
+            )
+            .expect("insert");
+        }
+        let (store, _) = Store::open(&dir).expect("opens");
+        let a = store.get("a", false).expect("get").expect("exists");
+        assert_eq!((a.status, a.owner.as_str()), (Status::Done, ""));
+        drop(store);
+        // Reopening the migrated store works too (the column is not added twice).
+        assert!(Store::open(&dir).is_ok());
+        let _ = std::fs::remove_dir_all(dir);
+    }
+
+    #[test]
     fn a_finished_job_is_never_changed_by_a_late_cancel() {
         let dir = temp_dir("final");
         let (store, _) = Store::open(&dir).expect("open");

@@ -545,6 +545,14 @@ async fn with_api_keys_a_key_is_required_and_each_sees_only_its_jobs() {
     assert_eq!(send(&state, wrong).await.0, StatusCode::UNAUTHORIZED);
     // The health check stays open (load balancers).
     assert_eq!(send(&state, get("/api/health")).await.0, StatusCode::OK);
+    assert_eq!(
+        send(&state, get("/metrics")).await.0,
+        StatusCode::UNAUTHORIZED
+    );
+    assert_eq!(
+        send(&state, with_key("bob", get("/metrics"))).await.0,
+        StatusCode::OK
+    );
 
     let (status, _, created) = send(
         &state,
