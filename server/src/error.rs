@@ -79,6 +79,8 @@ pub struct ErrorBody {
     /// Machine-readable kind: `invalid_field`, `parse`, `unknown_id`, `unsupported`,
     /// `unknown_field`, `malformed_json`, `invalid_body`, `payload_too_large`,
     /// `unsupported_media_type`, `not_found` (no such API path), `conflict`, `queue_full`,
+    /// `client_share` (429: this client's jobs), `overloaded` (503: the compute pool),
+    /// `stopping` (503), `unauthorized` (401), `host_not_allowed` (421), `uri_too_long` (414),
     /// `internal`.
     pub kind: String,
     /// Dotted path of the offending field, when there is one.
