@@ -249,7 +249,7 @@ pub fn cycle_economy(
         } else {
             f64::INFINITY
         };
-        if !(pct.abs() <= MEAN_NET_BATTERY_TOLERANCE_PCT) {
+        if crate::analysis::validity::over(pct.abs(), MEAN_NET_BATTERY_TOLERANCE_PCT) {
             validity.push(RunViolation {
                 kind: ViolationKind::NotChargeSustaining,
                 context: cycle.id.clone(),

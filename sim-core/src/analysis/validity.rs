@@ -18,6 +18,7 @@
 
 use crate::units::{mps_to_kph, M_PER_MILE};
 use serde::Serialize;
+use std::cmp::Ordering;
 
 /// Speed tolerance of the EPA driving schedule, m/s (2 mph).
 pub const TRACE_TOLERANCE_MPS: f64 = 2.0 * M_PER_MILE / 3600.0;
@@ -262,17 +263,12 @@ pub fn tolerance_band(time_s: &[f64], target_mps: &[f64], k: usize) -> (f64, f64
 pub fn check_run(ev: &RunEvidence<'_>) -> Validity {
     let mut out = Validity::ok();
     trace_excursions(ev, &mut out);
-    let mut listed = 0;
     let long: Vec<&UnmetStretch> = ev
         .unmet_stretches
         .iter()
         .filter(|s| s.breaks_rule())
         .collect();
-    for (i, s) in long.iter().enumerate() {
-        if listed == MAX_LISTED_PER_KIND {
-            break;
-        }
-        listed += 1;
+    for (i, s) in long.iter().take(MAX_LISTED_PER_KIND).enumerate() {
         let more = if i + 1 == MAX_LISTED_PER_KIND && long.len() > MAX_LISTED_PER_KIND {
             format!(
                 " ({} more stretches not listed)",
@@ -309,7 +305,7 @@ pub fn check_run(ev: &RunEvidence<'_>) -> Validity {
         });
     }
     if let (Some(x), Some((lo, hi))) = (ev.soc_extremes, ev.soc_window) {
-        if !(x.min >= lo - SOC_WINDOW_SLACK) {
+        if under(x.min, lo - SOC_WINDOW_SLACK) {
             out.push(RunViolation {
                 kind: ViolationKind::SocBelowWindow,
                 context: String::new(),
@@ -324,7 +320,7 @@ pub fn check_run(ev: &RunEvidence<'_>) -> Validity {
                 ),
             });
         }
-        if !(x.max <= hi + SOC_WINDOW_SLACK) {
+        if over(x.max, hi + SOC_WINDOW_SLACK) {
             out.push(RunViolation {
                 kind: ViolationKind::SocAboveWindow,
                 context: String::new(),
@@ -340,7 +336,7 @@ pub fn check_run(ev: &RunEvidence<'_>) -> Validity {
             });
         }
     }
-    if !(ev.audit_residual_pct.abs() <= AUDIT_TOLERANCE_PCT) {
+    if over(ev.audit_residual_pct.abs(), AUDIT_TOLERANCE_PCT) {
         out.push(RunViolation {
             kind: ViolationKind::EnergyAuditOpen,
             context: String::new(),
@@ -443,6 +439,22 @@ pub fn check_finite(out: &mut Validity, values: &[(&str, f64)]) {
             });
         }
     }
+}
+
+/// `!(x <= limit)`, with a NaN `x` counting as over the limit.
+pub(crate) fn over(x: f64, limit: f64) -> bool {
+    !matches!(
+        x.partial_cmp(&limit),
+        Some(Ordering::Less | Ordering::Equal)
+    )
+}
+
+/// `!(x >= limit)`, with a NaN `x` counting as under the limit.
+pub(crate) fn under(x: f64, limit: f64) -> bool {
+    !matches!(
+        x.partial_cmp(&limit),
+        Some(Ordering::Greater | Ordering::Equal)
+    )
 }
 
 /// The tolerance band's half-width in km/h (for display).

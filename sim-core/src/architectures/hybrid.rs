@@ -522,9 +522,7 @@ impl Hybrid {
             {
                 return None;
             }
-        } else if (current > 0.0 && soc_next < floor)
-            || (current < 0.0 && soc_next > st.soc_max)
-        {
+        } else if (current > 0.0 && soc_next < floor) || (current < 0.0 && soc_next > st.soc_max) {
             return None;
         }
         // Stopping the engine needs the reserve when the battery discharges (above); when it

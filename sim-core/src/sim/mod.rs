@@ -319,12 +319,12 @@ impl Recorder {
         self.soc_end = r.soc;
         let t_end = t_mid + 0.5 * dt;
         let x = &mut self.soc_extremes;
-        // `!(a >= b)` rather than `a < b`, so that a NaN SOC is caught as an extreme.
-        if !(r.soc >= x.min) {
+        // A NaN SOC is caught as an extreme.
+        if crate::analysis::validity::under(r.soc, x.min) {
             x.min = r.soc;
             x.min_at_s = t_end;
         }
-        if !(r.soc <= x.max) {
+        if crate::analysis::validity::over(r.soc, x.max) {
             x.max = r.soc;
             x.max_at_s = t_end;
         }
