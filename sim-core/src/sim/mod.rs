@@ -401,7 +401,11 @@ impl Recorder {
             &[
                 ("fuel_g", self.fuel_g),
                 ("distance_km", self.distance_m),
-                ("mpg_unadjusted", mpg_u),
+                // A run on the battery alone burns no fuel: its mpg is unbounded, not wrong.
+                (
+                    "mpg_unadjusted",
+                    if self.fuel_g == 0.0 { 0.0 } else { mpg_u },
+                ),
                 ("soc_end", self.soc_end),
                 ("battery_net_kj", self.audit_j.battery_kj),
                 ("fuel_kj", self.audit_j.fuel_kj),
