@@ -109,6 +109,52 @@ impl Trace {
         self.time_s.is_empty()
     }
 
+    /// A 64-bit FNV-1a hash of the whole trace, as 16 lowercase hex digits.
+    ///
+    /// Every channel is hashed in declaration order: its name, its length, then each value's
+    /// exact bit pattern (`f64::to_bits`, little-endian; `u8` channels as one byte), so any change
+    /// of any value in any channel changes the digest, and the answer is the same on every
+    /// target (native and wasm32). FNV-1a: Fowler, Noll, Vo, <http://www.isthe.com/chongo/tech/comp/fnv/>
+    /// (offset basis 0xcbf29ce484222325, prime 0x100000001b3). Used by the golden regression
+    /// tests (`sim-core/tests/golden.rs`).
+    pub fn digest(&self) -> String {
+        let mut h = Fnv1a::new();
+        let f64_channels: [(&str, &[f64]); 16] = [
+            ("time_s", &self.time_s),
+            ("target_speed_kph", &self.target_speed_kph),
+            ("speed_kph", &self.speed_kph),
+            ("engine_speed_rpm", &self.engine_speed_rpm),
+            ("engine_torque_nm", &self.engine_torque_nm),
+            ("engine_power_kw", &self.engine_power_kw),
+            ("fuel_rate_g_per_s", &self.fuel_rate_g_per_s),
+            ("cvt_ratio", &self.cvt_ratio),
+            ("wheel_power_kw", &self.wheel_power_kw),
+            ("brake_power_kw", &self.brake_power_kw),
+            ("soc", &self.soc),
+            ("battery_power_kw", &self.battery_power_kw),
+            ("machine_speed_rpm", &self.machine_speed_rpm),
+            ("machine_torque_nm", &self.machine_torque_nm),
+            ("generator_speed_rpm", &self.generator_speed_rpm),
+            ("generator_torque_nm", &self.generator_torque_nm),
+        ];
+        for (name, values) in f64_channels {
+            h.channel(name, values.len());
+            for v in values {
+                h.bytes(&v.to_bits().to_le_bytes());
+            }
+        }
+        let u8_channels: [(&str, &[u8]); 3] = [
+            ("lockup", &self.lockup),
+            ("engine_on", &self.engine_on),
+            ("mode", &self.mode),
+        ];
+        for (name, values) in u8_channels {
+            h.channel(name, values.len());
+            h.bytes(values);
+        }
+        format!("{:016x}", h.0)
+    }
+
     /// The trace as CSV with a unit-suffixed header.
     pub fn to_csv(&self) -> String {
         let mut s = String::from(
@@ -140,5 +186,70 @@ impl Trace {
             );
         }
         s
+    }
+}
+
+/// 64-bit FNV-1a state (see [`Trace::digest`]).
+struct Fnv1a(u64);
+
+impl Fnv1a {
+    const OFFSET_BASIS: u64 = 0xcbf2_9ce4_8422_2325;
+    const PRIME: u64 = 0x0000_0100_0000_01b3;
+
+    fn new() -> Fnv1a {
+        Fnv1a(Fnv1a::OFFSET_BASIS)
+    }
+
+    fn bytes(&mut self, bytes: &[u8]) {
+        for &b in bytes {
+            self.0 ^= u64::from(b);
+            self.0 = self.0.wrapping_mul(Fnv1a::PRIME);
+        }
+    }
+
+    /// A channel's header: its name and length (as u64, the same on 32- and 64-bit targets).
+    fn channel(&mut self, name: &str, len: usize) {
+        self.bytes(name.as_bytes());
+        self.bytes(&(len as u64).to_le_bytes());
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn fnv1a_matches_the_reference_vectors() {
+        // Test vectors of the FNV reference page: "" and "a".
+        let mut h = Fnv1a::new();
+        h.bytes(b"");
+        assert_eq!(h.0, 0xcbf2_9ce4_8422_2325);
+        h.bytes(b"a");
+        assert_eq!(h.0, 0xaf63_dc4c_8601_ec8c);
+        let mut h = Fnv1a::new();
+        h.bytes(b"foobar");
+        assert_eq!(h.0, 0x8594_4171_f739_67e8);
+    }
+
+    #[test]
+    fn digest_sees_every_value() {
+        let mut t = Trace::with_capacity(2);
+        t.time_s = vec![0.5, 1.5];
+        t.soc = vec![0.6, 0.6];
+        t.mode = vec![1, 1];
+        let d0 = t.digest();
+        assert_eq!(d0.len(), 16);
+        assert_eq!(d0, t.clone().digest());
+        let mut u = t.clone();
+        u.soc[1] = 0.6 + f64::EPSILON;
+        assert_ne!(u.digest(), d0);
+        let mut u = t.clone();
+        u.mode[0] = 2;
+        assert_ne!(u.digest(), d0);
+        // Moving a value from one channel to another changes it too.
+        let mut u = t.clone();
+        u.soc.pop();
+        u.battery_power_kw.push(0.6);
+        assert_ne!(u.digest(), d0);
     }
 }

@@ -1,0 +1,270 @@
+//! Golden regression test: every preset on FTP-75, HWFET and US06, kinematic and dynamic, against
+//! the pinned figures in `tests/golden/runs.json`: fuel to 0.01 g, final SOC to 1e-6, engine
+//! starts, largest trace error to 0.001 km/h, the valid flag with its violation kinds, and a digest
+//! of the whole trace ([`sim_core::sim::Trace::digest`], FNV-1a over the bit pattern of every
+//! value of every channel).
+//!
+//! Any change of the physics moves at least a digest. When the change is intended, re-bless:
+//! `cargo xtask bless` (the same as `HEVLAB_BLESS=1 cargo test -p sim-core --test golden`),
+//! review the diff of `sim-core/tests/golden/runs.json` and commit it.
+//!
+//! The same check runs in wasm32 under Node (`wasm-bindgen-test`, a step of `cargo xtask test`)
+//! against the same JSON, so the browser's physics is held to the native figures bit for bit.
+
+use serde::{Deserialize, Serialize};
+use sim_core::sim::{simulate, Method, SimOptions};
+use sim_core::{presets, ArchId, Cycle};
+
+/// The pinned file, relative to the sim-core package.
+const GOLDEN_PATH: &str = "tests/golden/runs.json";
+/// The pinned file, compiled in (wasm32 has no file system).
+const GOLDEN_JSON: &str = include_str!("golden/runs.json");
+/// The cycles of the golden set.
+const CYCLES: [&str; 3] = ["ftp75", "hwfet", "us06"];
+/// How to re-bless, for the failure message.
+const BLESS_HOW: &str = "if the change is intended, re-bless with `cargo xtask bless` \
+    (or `HEVLAB_BLESS=1 cargo test -p sim-core --test golden`), review the diff of \
+    sim-core/tests/golden/runs.json and commit it";
+
+/// One pinned run.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct GoldenRun {
+    arch: String,
+    cycle: String,
+    method: String,
+    /// Fuel, g, rounded to 0.01 g.
+    fuel_g: f64,
+    /// Final SOC, rounded to 1e-6 (0 without a battery).
+    soc_end: f64,
+    engine_starts: u32,
+    /// Largest speed error, km/h, rounded to 0.001.
+    trace_error_max_kph: f64,
+    valid: bool,
+    /// Kinds of the run's violations, in the order found.
+    violations: Vec<String>,
+    /// Trace rows.
+    trace_len: usize,
+    /// FNV-1a digest of the whole trace.
+    trace_digest: String,
+}
+
+/// The pinned file.
+#[derive(Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct GoldenFile {
+    /// What the file is and how to regenerate it.
+    about: String,
+    runs: Vec<GoldenRun>,
+}
+
+fn round_to(x: f64, decimals: i32) -> f64 {
+    let k = 10f64.powi(decimals);
+    (x * k).round() / k
+}
+
+impl GoldenRun {
+    fn key(&self) -> String {
+        format!("{} {} {}", self.arch, self.cycle, self.method)
+    }
+
+    /// Every field that differs from `pinned`, as `field: pinned -> now`.
+    fn differences(&self, pinned: &GoldenRun) -> Vec<String> {
+        let mut d = Vec::new();
+        let mut cmp = |name: &str, was: String, now: String| {
+            if was != now {
+                d.push(format!("{name}: {was} -> {now}"));
+            }
+        };
+        cmp(
+            "fuel_g",
+            format!("{:.2}", pinned.fuel_g),
+            format!("{:.2}", self.fuel_g),
+        );
+        cmp(
+            "soc_end",
+            format!("{:.6}", pinned.soc_end),
+            format!("{:.6}", self.soc_end),
+        );
+        cmp(
+            "engine_starts",
+            pinned.engine_starts.to_string(),
+            self.engine_starts.to_string(),
+        );
+        cmp(
+            "trace_error_max_kph",
+            format!("{:.3}", pinned.trace_error_max_kph),
+            format!("{:.3}", self.trace_error_max_kph),
+        );
+        cmp("valid", pinned.valid.to_string(), self.valid.to_string());
+        cmp(
+            "violations",
+            format!("{:?}", pinned.violations),
+            format!("{:?}", self.violations),
+        );
+        cmp(
+            "trace_len",
+            pinned.trace_len.to_string(),
+            self.trace_len.to_string(),
+        );
+        cmp(
+            "trace_digest",
+            pinned.trace_digest.clone(),
+            self.trace_digest.clone(),
+        );
+        d
+    }
+}
+
+/// Runs one case of the golden set.
+fn run_case(arch: ArchId, cycle: &Cycle, method: Method) -> GoldenRun {
+    let doc = presets::preset(arch).expect("every architecture has a preset");
+    let r = simulate(
+        &doc,
+        cycle,
+        &SimOptions {
+            method,
+            record_trace: true,
+            ..Default::default()
+        },
+    )
+    .expect("a preset runs on a built-in cycle");
+    let s = &r.summary;
+    let trace = r.trace.as_ref().expect("record_trace keeps the trace");
+    GoldenRun {
+        arch: arch.as_str().to_string(),
+        cycle: cycle.id.clone(),
+        method: method.as_str().to_string(),
+        fuel_g: round_to(s.fuel_g, 2),
+        soc_end: round_to(s.soc_end, 6),
+        engine_starts: s.engine_starts,
+        trace_error_max_kph: round_to(s.trace_error_max_kph, 3),
+        valid: s.validity.valid,
+        violations: s
+            .validity
+            .violations
+            .iter()
+            .map(|v| v.kind.as_str().to_string())
+            .collect(),
+        trace_len: trace.len(),
+        trace_digest: trace.digest(),
+    }
+}
+
+/// Every case of the golden set, in file order: architecture, then cycle, then method.
+fn compute_all() -> Vec<GoldenRun> {
+    let cycles: Vec<Cycle> = CYCLES
+        .iter()
+        .map(|id| Cycle::builtin(id).expect("built-in cycle"))
+        .collect();
+    let mut out = Vec::new();
+    for arch in ArchId::ALL {
+        for cycle in &cycles {
+            for method in [Method::Kinematic, Method::Dynamic] {
+                out.push(run_case(arch, cycle, method));
+            }
+        }
+    }
+    out
+}
+
+/// Compares the computed runs with the pinned ones; `Err` lists everything that moved.
+fn compare(pinned: &[GoldenRun], now: &[GoldenRun], target: &str) -> Result<(), String> {
+    let mut report = Vec::new();
+    for run in now {
+        match pinned.iter().find(|p| p.key() == run.key()) {
+            None => report.push(format!("  {}: not pinned (new case)", run.key())),
+            Some(p) => {
+                let d = run.differences(p);
+                if !d.is_empty() {
+                    report.push(format!("  {}: {}", run.key(), d.join("; ")));
+                }
+            }
+        }
+    }
+    for p in pinned {
+        if !now.iter().any(|r| r.key() == p.key()) {
+            report.push(format!("  {}: pinned but no longer run", p.key()));
+        }
+    }
+    if report.is_empty() {
+        Ok(())
+    } else {
+        Err(format!(
+            "golden runs moved on {target} ({} of {} cases):\n{}\n{BLESS_HOW}",
+            report.len(),
+            now.len(),
+            report.join("\n")
+        ))
+    }
+}
+
+fn pinned() -> GoldenFile {
+    serde_json::from_str(GOLDEN_JSON).unwrap_or_else(|e| {
+        panic!("{GOLDEN_PATH} does not parse ({e}); regenerate it: {BLESS_HOW}")
+    })
+}
+
+#[cfg(not(target_arch = "wasm32"))]
+#[test]
+fn golden_runs_match() {
+    let now = compute_all();
+    if std::env::var_os("HEVLAB_BLESS").is_some_and(|v| v == "1") {
+        let file = GoldenFile {
+            about: "Pinned figures of sim-core/tests/golden.rs: every preset x ftp75, hwfet, \
+                    us06 x kinematic, dynamic. Regenerate with `cargo xtask bless`."
+                .to_string(),
+            runs: now,
+        };
+        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join(GOLDEN_PATH);
+        let text = serde_json::to_string_pretty(&file).expect("serializable") + "\n";
+        let old = std::fs::read_to_string(&path).unwrap_or_default();
+        std::fs::write(&path, &text)
+            .unwrap_or_else(|e| panic!("cannot write {}: {e}", path.display()));
+        let changed = match serde_json::from_str::<GoldenFile>(&old) {
+            Ok(o) => compare(&o.runs, &file.runs, "this branch").err(),
+            Err(_) => Some("(no readable previous file)".to_string()),
+        };
+        eprintln!(
+            "blessed {} runs into {}{}",
+            file.runs.len(),
+            path.display(),
+            changed
+                .map(|c| format!("; what moved:\n{c}"))
+                .unwrap_or_default()
+        );
+        return;
+    }
+    if let Err(report) = compare(&pinned().runs, &now, "native") {
+        panic!("{report}");
+    }
+}
+
+#[cfg(target_arch = "wasm32")]
+#[wasm_bindgen_test::wasm_bindgen_test]
+fn golden_runs_match_in_wasm32() {
+    let now = compute_all();
+    if let Err(report) = compare(&pinned().runs, &now, "wasm32") {
+        panic!("{report}");
+    }
+}
+
+#[cfg(not(target_arch = "wasm32"))]
+#[test]
+fn the_failure_message_names_what_moved_and_how_to_bless() {
+    let cycle = Cycle::from_kph("tiny", vec![0.0, 1.0, 2.0], vec![0.0, 5.0, 0.0]);
+    let a = run_case(ArchId::Conventional, &cycle, Method::Kinematic);
+    let mut b = a.clone();
+    b.fuel_g += 0.01;
+    b.trace_digest = "0000000000000000".into();
+    let one = std::slice::from_ref(&a);
+    assert!(compare(one, one, "x").is_ok());
+    let msg = compare(one, &[b], "x").unwrap_err();
+    assert!(msg.contains("conventional tiny kinematic"), "{msg}");
+    assert!(msg.contains("fuel_g"), "{msg}");
+    assert!(msg.contains("trace_digest"), "{msg}");
+    assert!(!msg.contains("soc_end"), "{msg}");
+    assert!(msg.contains("cargo xtask bless"), "{msg}");
+    let msg = compare(&[], &[a], "x").unwrap_err();
+    assert!(msg.contains("new case"), "{msg}");
+}
