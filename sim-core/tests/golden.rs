@@ -9,7 +9,13 @@
 //! review the diff of `sim-core/tests/golden/runs.json` and commit it.
 //!
 //! The same check runs in wasm32 under Node (`wasm-bindgen-test`, a step of `cargo xtask test`)
-//! against the same JSON, so the browser's physics is held to the native figures bit for bit.
+//! against the same JSON: the summary figures must equal the native ones, and so must the trace
+//! digests, except where `tests/golden/wasm32_overrides.txt` pins a wasm32 digest of its own.
+//! Those are the runs whose bits differ between the targets: `f64::exp` and `f64::powf` are the
+//! platform's libm natively (glibc) and Rust's `libm` port on wasm32, which differ in the last
+//! bit for about one argument in ten (the cold start's `exp` touches every FTP-75 run). The
+//! file is written by `cargo xtask bless`; it empties once sim-core computes those functions
+//! the same way on both targets.
 
 use serde::{Deserialize, Serialize};
 use sim_core::sim::{simulate, Method, SimOptions};
@@ -19,12 +25,18 @@ use sim_core::{presets, ArchId, Cycle};
 const GOLDEN_PATH: &str = "tests/golden/runs.json";
 /// The pinned file, compiled in (wasm32 has no file system).
 const GOLDEN_JSON: &str = include_str!("golden/runs.json");
+/// wasm32 digests that differ from the native ones (`arch cycle method digest` per line).
+#[cfg_attr(not(target_arch = "wasm32"), allow(dead_code))]
+const WASM32_OVERRIDES: &str = include_str!("golden/wasm32_overrides.txt");
+/// The prefix of the lines the wasm32 test prints when blessing, read by `cargo xtask bless`.
+#[cfg_attr(not(target_arch = "wasm32"), allow(dead_code))]
+const OVERRIDE_LINE_PREFIX: &str = "golden-wasm32-override ";
 /// The cycles of the golden set.
 const CYCLES: [&str; 3] = ["ftp75", "hwfet", "us06"];
 /// How to re-bless, for the failure message.
 const BLESS_HOW: &str = "if the change is intended, re-bless with `cargo xtask bless` \
-    (or `HEVLAB_BLESS=1 cargo test -p sim-core --test golden`), review the diff of \
-    sim-core/tests/golden/runs.json and commit it";
+    (native and wasm32; `HEVLAB_BLESS=1 cargo test -p sim-core --test golden` does the native \
+    half), review the diff of sim-core/tests/golden/ and commit it";
 
 /// One pinned run.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -240,13 +252,96 @@ fn golden_runs_match() {
     }
 }
 
+/// The (key, digest) pairs of the overrides file; `#` starts a comment line.
+#[cfg_attr(not(target_arch = "wasm32"), allow(dead_code))]
+fn wasm32_overrides(text: &str) -> Result<Vec<(String, String)>, String> {
+    let mut out = Vec::new();
+    for (i, line) in text.lines().enumerate() {
+        let line = line.trim();
+        if line.is_empty() || line.starts_with('#') {
+            continue;
+        }
+        let (key, digest) = line
+            .rsplit_once(' ')
+            .ok_or_else(|| format!("tests/golden/wasm32_overrides.txt line {}: `{line}`", i + 1))?;
+        out.push((key.trim().to_string(), digest.to_string()));
+    }
+    Ok(out)
+}
+
+/// The pinned runs as wasm32 should reproduce them: the native ones with the overridden digests.
+#[cfg_attr(not(target_arch = "wasm32"), allow(dead_code))]
+fn pinned_for_wasm32(native: &[GoldenRun], overrides: &[(String, String)]) -> Vec<GoldenRun> {
+    native
+        .iter()
+        .map(|p| {
+            let mut p = p.clone();
+            if let Some((_, d)) = overrides.iter().find(|(k, _)| *k == p.key()) {
+                p.trace_digest = d.clone();
+            }
+            p
+        })
+        .collect()
+}
+
 #[cfg(target_arch = "wasm32")]
 #[wasm_bindgen_test::wasm_bindgen_test]
 fn golden_runs_match_in_wasm32() {
     let now = compute_all();
-    if let Err(report) = compare(&pinned().runs, &now, "wasm32") {
+    let native = pinned().runs;
+    let overrides = wasm32_overrides(WASM32_OVERRIDES).unwrap_or_else(|e| panic!("{e}"));
+    if option_env!("HEVLAB_BLESS") == Some("1") {
+        // Blessing (`cargo xtask bless`, after the native bless): everything but the digests must
+        // equal the native figures; print the digests that differ for the overrides file.
+        let mut same_but_digest = now.clone();
+        for (r, p) in same_but_digest.iter_mut().zip(&native) {
+            if r.key() == p.key() {
+                r.trace_digest = p.trace_digest.clone();
+            }
+        }
+        if let Err(report) = compare(&native, &same_but_digest, "wasm32 (bless)") {
+            panic!("wasm32 summaries differ from the native ones, not only digests: {report}");
+        }
+        for (r, p) in now.iter().zip(&native) {
+            if r.trace_digest != p.trace_digest {
+                wasm_bindgen_test::console_log!(
+                    "{OVERRIDE_LINE_PREFIX}{} {}",
+                    r.key(),
+                    r.trace_digest
+                );
+            }
+        }
+        return;
+    }
+    if let Err(report) = compare(&pinned_for_wasm32(&native, &overrides), &now, "wasm32") {
         panic!("{report}");
     }
+}
+
+#[cfg(not(target_arch = "wasm32"))]
+#[test]
+fn wasm32_overrides_name_pinned_runs_with_other_digests() {
+    let native = pinned().runs;
+    let overrides = wasm32_overrides(WASM32_OVERRIDES).unwrap_or_else(|e| panic!("{e}"));
+    for (key, digest) in &overrides {
+        let p = native.iter().find(|p| p.key() == *key);
+        let p = p.unwrap_or_else(|| panic!("wasm32 override for an unpinned run `{key}`"));
+        assert_ne!(
+            &p.trace_digest, digest,
+            "wasm32 override of `{key}` equals the native digest; re-bless: {BLESS_HOW}"
+        );
+        assert_eq!(digest.len(), 16, "`{key}`: digest `{digest}`");
+    }
+    let parsed = wasm32_overrides("# c\n\nb-isg ftp75 kinematic 0123456789abcdef\n").unwrap();
+    assert_eq!(
+        parsed,
+        [(
+            "b-isg ftp75 kinematic".to_string(),
+            "0123456789abcdef".to_string()
+        )]
+    );
+    let over = pinned_for_wasm32(&native[..1], &[(native[0].key(), "x".into())]);
+    assert_eq!(over[0].trace_digest, "x");
 }
 
 #[cfg(not(target_arch = "wasm32"))]

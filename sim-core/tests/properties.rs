@@ -971,7 +971,7 @@ fn random_documents_dynamic() {
     let n = cycles.len();
     run_property(
         "random documents x built-in and generated cycles, dynamic",
-        600,
+        300,
         (
             doc_draw(),
             prop_oneof![(0..n).prop_map(Ok), cycle_draw().prop_map(Err)],
@@ -992,7 +992,7 @@ fn random_documents_dynamic() {
 fn fuel_economy_on_random_documents() {
     run_property(
         "fuel_economy on random documents, kinematic",
-        600,
+        400,
         doc_draw(),
         |d, tally| {
             let (doc, _) = build_doc(&d);

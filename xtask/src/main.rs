@@ -3,6 +3,7 @@
 //! - `cargo xtask run [--addr 127.0.0.1:8080]` installs what is missing, builds the web bundle
 //!   and starts the server with it.
 //! - `cargo xtask test` installs what is missing and runs every check and test, failing fast.
+//! - `cargo xtask bless` regenerates sim-core's golden regression figures (native and wasm32).
 //!
 //! Both are meant for a fresh machine: each step says what it runs and how long it took.
 
@@ -20,6 +21,7 @@ commands:
   run [--addr HOST:PORT]   build the web bundle and start hevlab (default 127.0.0.1:8080)
   test                     install what is missing, then run every check and test
   bundle                   only build the web bundle into web/dist
+  bless                    regenerate sim-core/tests/golden/ (native figures, wasm32 digests)
 ";
 
 fn main() -> ExitCode {
@@ -31,6 +33,7 @@ fn main() -> ExitCode {
         },
         Some("test") if args.len() == 1 => tasks::test(),
         Some("bundle") if args.len() == 1 => tasks::bundle_only(),
+        Some("bless") if args.len() == 1 => tasks::bless(),
         Some("-h" | "--help" | "help") => {
             print!("{USAGE}");
             return ExitCode::SUCCESS;

@@ -80,6 +80,36 @@ impl Ctx {
     }
 }
 
+impl Ctx {
+    /// Runs `cmd` like [`Ctx::run`], echoing its stdout line by line, and returns that stdout.
+    pub fn run_capture(&self, cmd: &mut Command) -> Result<String> {
+        use std::io::{BufRead, BufReader};
+        let shown = show(cmd);
+        println!("$ {shown}");
+        let mut child = cmd
+            .stdout(Stdio::piped())
+            .spawn()
+            .map_err(|e| self.fail(format!("cannot start `{shown}`: {e}")))?;
+        let mut out = String::new();
+        if let Some(stdout) = child.stdout.take() {
+            for line in BufReader::new(stdout).lines() {
+                let line = line.map_err(|e| self.fail(format!("reading `{shown}`: {e}")))?;
+                println!("{line}");
+                out.push_str(&line);
+                out.push('\n');
+            }
+        }
+        let status = child
+            .wait()
+            .map_err(|e| self.fail(format!("waiting for `{shown}`: {e}")))?;
+        if status.success() {
+            Ok(out)
+        } else {
+            Err(self.fail(format!("`{shown}` exited with {status}")))
+        }
+    }
+}
+
 /// Runs `cmd` quietly and returns its trimmed stdout if it succeeded.
 pub fn output_of(cmd: &mut Command) -> Option<String> {
     let out = cmd.stderr(Stdio::null()).output().ok()?;

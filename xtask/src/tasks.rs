@@ -1,8 +1,9 @@
-//! The xtask commands: `run`, `test` and `bundle`.
+//! The xtask commands: `run`, `test`, `bundle` and `bless`.
 
 use crate::bundle;
 use crate::steps::{cargo, Layout, Result, Steps};
 use crate::tools::{self, WASM_TARGET};
+use std::path::Path;
 use std::process::Command;
 
 /// `cargo xtask run`: build the bundle and a release server, then serve until interrupted.
@@ -68,7 +69,7 @@ pub fn test() -> Result<()> {
     let result = test_steps(&mut steps, &layout);
     steps.print_summary("test");
     match &result {
-        Ok(()) => println!("\nxtask test: PASSED (fmt, clippy, wasm check, bundle, unit/HTTP/CLI tests, browser test)"),
+        Ok(()) => println!("\nxtask test: PASSED (fmt, clippy, wasm check, wasm32 golden, bundle, unit/HTTP/CLI tests, browser test)"),
         Err(failure) => println!("\nxtask test: FAILED at `{}`", failure.step),
     }
     result
@@ -115,6 +116,9 @@ fn test_steps(steps: &mut Steps, layout: &Layout) -> Result<()> {
             WASM_TARGET,
         ]))
     })?;
+    steps.step("golden check: sim-core in wasm32 (Node)", |ctx| {
+        ctx.run(wasm32_golden(root, &wasm_bindgen).env_remove("HEVLAB_BLESS"))
+    })?;
     bundle::build(steps, layout, &wasm_bindgen)?;
     // The browser test (another package) runs this binary; build it before any test runs.
     steps.step("cargo build -p server", |ctx| {
@@ -136,4 +140,86 @@ fn test_steps(steps: &mut Steps, layout: &Layout) -> Result<()> {
         test_env(&mut cmd);
         ctx.run(cmd.args(["test", "-p", "hevlab-tests"]))
     })
+}
+
+/// `cargo test -p sim-core --test golden` for wasm32, run by `wasm-bindgen-test-runner` under
+/// Node (the runner comes with the wasm-bindgen CLI, beside `wasm_bindgen`).
+fn wasm32_golden(root: &Path, wasm_bindgen: &Path) -> Command {
+    let runner = wasm_bindgen.with_file_name("wasm-bindgen-test-runner");
+    let mut cmd = cargo();
+    cmd.current_dir(root)
+        .env("CARGO_TARGET_WASM32_UNKNOWN_UNKNOWN_RUNNER", runner)
+        .args([
+            "test",
+            "-p",
+            "sim-core",
+            "--target",
+            WASM_TARGET,
+            "--test",
+            "golden",
+            "--",
+            "--nocapture",
+        ]);
+    cmd
+}
+
+/// Header of `sim-core/tests/golden/wasm32_overrides.txt`.
+const OVERRIDES_HEADER: &str = "\
+# wasm32 trace digests that differ from the native ones in runs.json, one run a line:
+# `arch cycle method digest`. Written by `cargo xtask bless`; do not edit by hand.
+# Why they differ: f64::exp and f64::powf are glibc's natively and Rust's libm port on
+# wasm32, which disagree in the last bit for about one argument in ten. The summaries
+# (fuel to 0.01 g, final SOC, starts, trace error, validity) agree on both targets.
+";
+
+/// `cargo xtask bless`: regenerate the golden figures natively, then the wasm32 digests that
+/// differ from them.
+pub fn bless() -> Result<()> {
+    let layout = Layout::discover();
+    let root = &layout.root;
+    let mut steps = Steps::default();
+    let result = (|| {
+        steps.step("install: wasm32 target", tools::ensure_wasm_target)?;
+        let wasm_bindgen = steps.step("install: wasm-bindgen CLI", |ctx| {
+            tools::ensure_wasm_bindgen(ctx, &layout)
+        })?;
+        steps.step("bless: golden runs (native)", |ctx| {
+            ctx.run(cargo().current_dir(root).env("HEVLAB_BLESS", "1").args([
+                "test",
+                "-p",
+                "sim-core",
+                "--test",
+                "golden",
+                "--",
+                "--nocapture",
+            ]))
+        })?;
+        steps.step("bless: golden digests (wasm32, Node)", |ctx| {
+            let out =
+                ctx.run_capture(wasm32_golden(root, &wasm_bindgen).env("HEVLAB_BLESS", "1"))?;
+            let lines: Vec<&str> = out
+                .lines()
+                .filter_map(|l| l.trim().strip_prefix("golden-wasm32-override "))
+                .collect();
+            let path = root.join("sim-core/tests/golden/wasm32_overrides.txt");
+            let mut text = String::from(OVERRIDES_HEADER);
+            for l in &lines {
+                text.push_str(l);
+                text.push('\n');
+            }
+            std::fs::write(&path, text)
+                .map_err(|e| ctx.fail(format!("cannot write {}: {e}", path.display())))?;
+            println!(
+                "{} wasm32 digests differ from the native ones; written to {}",
+                lines.len(),
+                path.display()
+            );
+            Ok(())
+        })
+    })();
+    steps.print_summary("bless");
+    if result.is_ok() {
+        println!("\nxtask bless: done; review `git diff sim-core/tests/golden/` and commit it");
+    }
+    result
 }
