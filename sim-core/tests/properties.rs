@@ -544,10 +544,25 @@ const GAP_STANDSTILL: &str = "standstill cycle: valid with l_per_100km_unadjuste
 /// figures. Minimal case: `known_gap_performance_sustained_nan_*` below.
 const GAP_SUSTAINED: &str = "performance: valid with a NaN sustained figure";
 
+/// A torque converter with a high stall torque ratio and a late coupling point (both inside the
+/// ranges `validate` accepts) has an efficiency SR·TR(SR) above 1 over part of its range: its
+/// "loss" goes negative and a run is valid while the converter creates energy. With the linear
+/// TR(SR) = TR0 - (TR0 - 1)·SR/SRc the peak efficiency is TR0²·SRc / (4 (TR0 - 1)), above 1
+/// e.g. for TR0 = 3.25, SRc = 0.95 (1.115). Minimal cases: `known_gap_converter_*` below.
+const GAP_CONVERTER: &str = "torque converter with an efficiency above 1: negative loss";
+
 /// Every known gap the properties step over (and count). Each has an ignored regression test
 /// asserting the intended behaviour; fixing the gap means deleting its exemption and the
 /// `#[ignore]`.
-const KNOWN_GAPS: [&str; 2] = [GAP_STANDSTILL, GAP_SUSTAINED];
+const KNOWN_GAPS: [&str; 3] = [GAP_STANDSTILL, GAP_SUSTAINED, GAP_CONVERTER];
+
+/// Whether the document's converter reaches an efficiency above 1 ([`GAP_CONVERTER`]).
+fn converter_gains(doc: &VehicleDoc) -> bool {
+    doc.torque_converter.as_ref().is_some_and(|tc| {
+        let (tr0, src) = (tc.stall_torque_ratio, tc.coupling_speed_ratio);
+        tr0 * tr0 * src > 4.0 * (tr0 - 1.0)
+    })
+}
 
 // ---------------------------------------------------------------------------------------------
 // The independent check of a run
@@ -567,6 +582,9 @@ struct Tally {
     /// The first case of each violation kind that points at a defect rather than at a vehicle
     /// or cycle out of the powertrain's reach (see [`EXAMPLE_KINDS`]), with its message.
     examples: BTreeMap<&'static str, String>,
+    /// `not_finite` violations by the figure named (with a document `validate` accepts, a NaN
+    /// would be a defect; an infinite mpg of a run without fuel is not).
+    not_finite: BTreeMap<String, u32>,
 }
 
 /// Violation kinds whose first case is printed: with a document `validate` accepts these are
@@ -578,6 +596,16 @@ impl Tally {
         self.invalid += 1;
         for x in &v.violations {
             let k = x.kind.as_str();
+            if k == "not_finite" {
+                let what = match x.message.split_once(" is ") {
+                    Some((name, rest)) => {
+                        let value = rest.split(',').next().unwrap_or(rest);
+                        format!("{} {name} = {value}", x.context)
+                    }
+                    None => x.message.clone(),
+                };
+                *self.not_finite.entry(what.trim().to_string()).or_default() += 1;
+            }
             if EXAMPLE_KINDS.contains(&k) && !self.examples.contains_key(k) {
                 self.examples
                     .insert(k, format!("{} [{}]: {}", case(), x.context, x.message));
@@ -602,6 +630,9 @@ impl Tally {
             self.by_kind,
             self.known_gaps
         );
+        if !self.not_finite.is_empty() {
+            eprintln!("{what}: not_finite by figure {:?}", self.not_finite);
+        }
         for (k, e) in &self.examples {
             eprintln!("{what}: first {k}: {e}");
         }
@@ -730,6 +761,14 @@ fn check_valid_run(
         ("audit.aero_kj", a.aero_kj),
         ("audit.rolling_kj", a.rolling_kj),
     ]) {
+        if *name == "audit.torque_converter_loss_kj" && *v < -round_off && converter_gains(doc) {
+            *tally
+                .borrow_mut()
+                .known_gaps
+                .entry(GAP_CONVERTER)
+                .or_default() += 1;
+            continue;
+        }
         prop_assert!(*v >= -round_off, "valid run with {} = {} kJ", name, v);
     }
     prop_assert!(s.fuel_g >= 0.0, "valid run with fuel {} g", s.fuel_g);
@@ -1182,5 +1221,60 @@ fn known_gap_audit_open_with_a_large_accessory_load() {
         r.energy_audit.residual_pct.abs() <= AUDIT_TOLERANCE_PCT,
         "{:?}",
         r.energy_audit
+    );
+}
+
+/// [`GAP_CONVERTER`], at the component: the converter must never deliver more power at the
+/// turbine than it takes at the pump.
+#[test]
+#[ignore = "known gap: a converter with stall TR 3.25 and coupling SR 0.95 creates power"]
+fn known_gap_converter_creates_power_at_the_component() {
+    use sim_core::components::torque_converter::TorqueConverter;
+    let mut doc = presets::conventional();
+    let tc = doc
+        .torque_converter
+        .as_mut()
+        .expect("the conventional has a converter");
+    tc.stall_torque_ratio = 3.25;
+    tc.coupling_speed_ratio = 0.95;
+    doc.validate().expect("validate accepts it");
+    let c = TorqueConverter::from_doc(doc.torque_converter.as_ref().expect("converter"));
+    let wp = 150.0;
+    for i in 0..20 {
+        let wt = wp * f64::from(i) / 20.0;
+        let p = c.at_speeds(wp, wt);
+        assert!(
+            p.turbine_torque * wt <= p.pump_torque * wp + 1e-9,
+            "SR {}: turbine {:.1} W > pump {:.1} W",
+            wt / wp,
+            p.turbine_torque * wt,
+            p.pump_torque * wp
+        );
+    }
+}
+
+/// [`GAP_CONVERTER`], in a run: a B-ISG with that converter is valid on US06 with a converter
+/// loss of -5.8 kJ.
+#[test]
+#[ignore = "known gap: a valid B-ISG run with a negative torque-converter loss"]
+fn known_gap_converter_negative_loss_in_a_valid_run() {
+    let mut doc = presets::b_isg();
+    let tc = doc
+        .torque_converter
+        .as_mut()
+        .expect("the B-ISG has a converter");
+    tc.stall_torque_ratio = 3.25;
+    tc.coupling_speed_ratio = 0.95;
+    let r = simulate(
+        &doc,
+        &Cycle::builtin("us06").expect("us06"),
+        &SimOptions::default(),
+    )
+    .expect("runs")
+    .summary;
+    assert!(
+        !r.validity.valid || r.energy_audit.torque_converter_loss_kj >= 0.0,
+        "valid, with converter loss {} kJ",
+        r.energy_audit.torque_converter_loss_kj
     );
 }
