@@ -16,6 +16,10 @@
 //! Deterministic: a fixed seed ([`SEED`]) and fixed case counts; `PROPTEST_CASES` and
 //! `PROPTEST_RNG_SEED` override them for a longer or different search. Run with
 //! `cargo test -p sim-core --test properties -- --nocapture` to see the counts.
+//!
+//! What the properties found is kept as minimal regression tests at the end (`known_gap_*`),
+//! ignored until fixed (`-- --ignored` runs them; each fails today). The properties step over
+//! those known gaps ([`KNOWN_GAPS`]) and count each hit, so that they keep finding new ones.
 #![cfg(not(target_arch = "wasm32"))]
 
 use proptest::prelude::*;
@@ -544,23 +548,31 @@ const GAP_STANDSTILL: &str = "standstill cycle: valid with l_per_100km_unadjuste
 /// figures. Minimal case: `known_gap_performance_sustained_nan_*` below.
 const GAP_SUSTAINED: &str = "performance: valid with a NaN sustained figure";
 
-/// A torque converter with a high stall torque ratio and a late coupling point (both inside the
-/// ranges `validate` accepts) has an efficiency SR·TR(SR) above 1 over part of its range: its
-/// "loss" goes negative and a run is valid while the converter creates energy. With the linear
-/// TR(SR) = TR0 - (TR0 - 1)·SR/SRc the peak efficiency is TR0²·SRc / (4 (TR0 - 1)), above 1
-/// e.g. for TR0 = 3.25, SRc = 0.95 (1.115). Minimal cases: `known_gap_converter_*` below.
-const GAP_CONVERTER: &str = "torque converter with an efficiency above 1: negative loss";
+/// A valid run with a negative torque-converter loss: the converter creates energy. Two
+/// mechanisms, both with documents `validate` accepts (minimal cases: `known_gap_converter_*`):
+/// - a high stall torque ratio with a late coupling point: with the linear
+///   TR(SR) = TR0 - (TR0 - 1)·SR/SRc the efficiency SR·TR peaks at TR0²·SRc / (4 (TR0 - 1)),
+///   above 1 e.g. for TR0 = 3.25, SRc = 0.95 (1.115);
+/// - a CVT whose launch ratio spins the turbine faster than the engine's maximum speed below
+///   the lock-up speed: the pump speed is clamped to the maximum while the turbine keeps its
+///   speed and the converter still multiplies torque (turbine power above pump power).
+const GAP_CONVERTER: &str = "torque converter creating energy: negative converter loss";
 
 /// Every known gap the properties step over (and count). Each has an ignored regression test
 /// asserting the intended behaviour; fixing the gap means deleting its exemption and the
 /// `#[ignore]`.
 const KNOWN_GAPS: [&str; 3] = [GAP_STANDSTILL, GAP_SUSTAINED, GAP_CONVERTER];
 
-/// Whether the document's converter reaches an efficiency above 1 ([`GAP_CONVERTER`]).
+/// Whether the document's converter can create energy by either mechanism of
+/// [`GAP_CONVERTER`].
 fn converter_gains(doc: &VehicleDoc) -> bool {
     doc.torque_converter.as_ref().is_some_and(|tc| {
         let (tr0, src) = (tc.stall_torque_ratio, tc.coupling_speed_ratio);
-        tr0 * tr0 * src > 4.0 * (tr0 - 1.0)
+        let efficiency_above_one = tr0 * tr0 * src > 4.0 * (tr0 - 1.0);
+        let w_out_at_lockup =
+            kph_to_mps(tc.lockup_speed_kph) / doc.tire_rolling_radius_m * doc.final_drive.ratio;
+        let turbine_rpm = doc.cvt.max_ratio * w_out_at_lockup * 30.0 / std::f64::consts::PI;
+        efficiency_above_one || turbine_rpm > doc.engine.max_speed_rpm
     })
 }
 
@@ -1268,6 +1280,132 @@ fn known_gap_converter_negative_loss_in_a_valid_run() {
     let r = simulate(
         &doc,
         &Cycle::builtin("us06").expect("us06"),
+        &SimOptions::default(),
+    )
+    .expect("runs")
+    .summary;
+    assert!(
+        !r.validity.valid || r.energy_audit.torque_converter_loss_kj >= 0.0,
+        "valid, with converter loss {} kJ",
+        r.energy_audit.torque_converter_loss_kj
+    );
+}
+
+/// Found beside the open audits: the battery is drained past empty. A B-ISG with 4 kW of
+/// accessories ends FTP-75 (kinematic) at SOC -0.114 (and misses its audit by 3 %). The run is
+/// marked invalid (`soc_below_window`), but a charge below zero is not a state a battery has;
+/// the SOC window is not yet a hard limit of the strategy.
+#[test]
+#[ignore = "known gap: the SOC of a B-ISG with 4 kW accessories goes below zero"]
+fn known_gap_soc_goes_below_zero() {
+    let mut doc = presets::b_isg();
+    doc.accessory_power_w = 4000.0;
+    let opts = SimOptions {
+        record_trace: true,
+        ..Default::default()
+    };
+    let r = simulate(&doc, &Cycle::builtin("ftp75").expect("ftp75"), &opts).expect("runs");
+    let trace = r.trace.expect("trace");
+    let lowest = trace.soc.iter().copied().fold(f64::INFINITY, f64::min);
+    assert!(lowest >= 0.0, "SOC fell to {lowest}");
+}
+
+#[test]
+fn runs_are_deterministic_and_recording_the_trace_changes_nothing() {
+    let cycles = builtin_cycles();
+    let n = cycles.len();
+    run_property(
+        "determinism: the same run twice, with and without the trace",
+        120,
+        (doc_draw(), 0..n, prop::bool::weighted(0.2)),
+        |(d, c, dynamic), tally| {
+            let (doc, _) = build_doc(&d);
+            tally.borrow_mut().cases += 1;
+            if doc.validate().is_err() {
+                tally.borrow_mut().rejected_by_validate += 1;
+                return Ok(());
+            }
+            let method = if dynamic {
+                Method::Dynamic
+            } else {
+                Method::Kinematic
+            };
+            let run = |record_trace| {
+                let opts = SimOptions {
+                    method,
+                    record_trace,
+                    ..Default::default()
+                };
+                simulate(&doc, &cycles[c], &opts).expect("a valid document runs")
+            };
+            let (a, b, quiet) = (run(true), run(true), run(false));
+            let (ta, tb) = (a.trace.as_ref(), b.trace.as_ref());
+            prop_assert_eq!(
+                ta.map(|t| t.digest()),
+                tb.map(|t| t.digest()),
+                "two runs of the same case differ"
+            );
+            prop_assert!(quiet.trace.is_none());
+            // Bit for bit, NaN included: compare the serialized summaries.
+            let json = |s: &sim_core::sim::RunSummary| serde_json::to_string(s).expect("json");
+            prop_assert_eq!(json(&a.summary), json(&b.summary));
+            prop_assert_eq!(json(&a.summary), json(&quiet.summary));
+            if a.summary.validity.valid {
+                tally.borrow_mut().valid += 1;
+            } else {
+                tally
+                    .borrow_mut()
+                    .invalid(&a.summary.validity, &|| format!("{d:?}"));
+            }
+            Ok(())
+        },
+    );
+}
+
+/// [`GAP_CONVERTER`], second mechanism, in the trace: a conventional vehicle whose CVT launch
+/// ratio is 5.99 (preset 2.63) with a steep schedule (421 rpm/kW) runs UDDS with the converter
+/// open, the turbine at 7161 rpm and the pump (engine) clamped at its 6300 rpm maximum under
+/// positive torque: turbine faster than pump while the pump drives it.
+#[test]
+#[ignore = "known gap: an open converter's turbine outruns a pump clamped at the engine's max speed"]
+fn known_gap_converter_turbine_outruns_the_clamped_pump() {
+    let mut doc = presets::conventional();
+    doc.cvt.max_ratio = 5.99;
+    doc.cvt.schedule_floor_rise_rpm_per_kw = 421.15;
+    let opts = SimOptions {
+        record_trace: true,
+        ..Default::default()
+    };
+    let r = simulate(&doc, &Cycle::builtin("udds").expect("udds"), &opts).expect("runs");
+    let t = r.trace.expect("trace");
+    let to_rpm = 30.0 / std::f64::consts::PI;
+    for i in 0..t.len() {
+        let w_out_rpm =
+            t.speed_kph[i] / 3.6 / doc.tire_rolling_radius_m * doc.final_drive.ratio * to_rpm;
+        let turbine_rpm = t.cvt_ratio[i] * w_out_rpm;
+        assert!(
+            t.lockup[i] == 1
+                || t.engine_torque_nm[i] <= 0.0
+                || turbine_rpm <= t.engine_speed_rpm[i],
+            "t = {} s: converter open, turbine {turbine_rpm:.0} rpm, pump {:.0} rpm at {:.1} N·m",
+            t.time_s[i],
+            t.engine_speed_rpm[i],
+            t.engine_torque_nm[i]
+        );
+    }
+}
+
+/// [`GAP_CONVERTER`], second mechanism, in a valid run: the same CVT in a B-ISG is valid on
+/// UDDS with a converter loss of -22.3 kJ.
+#[test]
+#[ignore = "known gap: a valid B-ISG run with a negative torque-converter loss (CVT overspeed)"]
+fn known_gap_converter_negative_loss_from_the_clamped_pump() {
+    let mut doc = presets::b_isg();
+    doc.cvt.max_ratio = 5.99;
+    doc.cvt.schedule_floor_rise_rpm_per_kw = 421.15;
+    let r = simulate(
+        &doc,
+        &Cycle::builtin("udds").expect("udds"),
         &SimOptions::default(),
     )
     .expect("runs")
