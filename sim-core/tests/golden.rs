@@ -5,8 +5,9 @@
 //! value of every channel).
 //!
 //! Any change of the physics moves at least a digest. When the change is intended, re-bless:
-//! `cargo xtask bless` (the same as `HEVLAB_BLESS=1 cargo test -p sim-core --test golden`),
-//! review the diff of `sim-core/tests/golden/runs.json` and commit it.
+//! `cargo xtask bless` (native figures, then the wasm32 digests; the native half alone is
+//! `HEVLAB_BLESS=1 cargo test -p sim-core --test golden`), review the diff of
+//! `sim-core/tests/golden/` and commit it.
 //!
 //! The same check runs in wasm32 under Node (`wasm-bindgen-test`, a step of `cargo xtask test`)
 //! against the same JSON: the summary figures must equal the native ones, and so must the trace
