@@ -616,6 +616,9 @@ fn every_preset_round_trips_through_a_vehicle_file() {
             "--cycle-file",
             &cycle.to_string_lossy(),
             "--json",
+            // The EVTs drive this 30 s cycle on the battery alone: no fuel, so an unbounded
+            // mpg, which is refused as a figure without the flag.
+            "--allow-invalid",
         ]));
         let _ = std::fs::remove_file(&path);
         assert!(

@@ -537,6 +537,30 @@ impl VehicleDoc {
             "engine.peak_power_speed_rpm",
             en.peak_power_speed_rpm,
         );
+        if let Some(tc) = &self.torque_converter {
+            // The torque ratio falls linearly from its stall value to 1 at the coupling point, so
+            // the efficiency SR·TR peaks at TR0²·SRc / (4 (TR0 − 1)) when TR0 >= 2: above 1 the
+            // converter would create power.
+            let (tr0, src) = (tc.stall_torque_ratio, tc.coupling_speed_ratio);
+            let field = "torque_converter.coupling_speed_ratio";
+            let base = "torque_converter.stall_torque_ratio";
+            if tr0 >= 2.0 && r.valid(field) && r.valid(base) {
+                let limit = 4.0 * (tr0 - 1.0) / (tr0 * tr0);
+                if src > limit {
+                    r.errors.push(SimError::invalid(
+                        field,
+                        src,
+                        format!(
+                            "<= {} (4 (`{base}` {} - 1) / {}², else the converter's efficiency \
+                             exceeds 1)",
+                            fmt_number((limit * 1e4).floor() / 1e4),
+                            fmt_number(tr0),
+                            fmt_number(tr0)
+                        ),
+                    ));
+                }
+            }
+        }
         let needs_hybrid = self.architecture != ArchId::Conventional;
         match (&self.hybrid, needs_hybrid) {
             (None, true) => r.errors.push(SimError::invalid(

@@ -538,43 +538,12 @@ fn build_cycle(c: &CycleDraw) -> Cycle {
 // Known gaps
 // ---------------------------------------------------------------------------------------------
 
-/// A run that never moves (a cycle at standstill) is valid although its
-/// `l_per_100km_unadjusted` is infinite (fuel over zero distance): the recorder's finiteness
-/// check does not look at that figure. Minimal case: `known_gap_standstill_cycle_*` below.
-const GAP_STANDSTILL: &str = "standstill cycle: valid with l_per_100km_unadjusted = inf";
-
-/// A hybrid's performance report is valid while a figure of its `sustained` block (launch and
-/// passing from the SOC floor) is NaN: `PerformanceReport::with_validity` checks only the main
-/// figures. Minimal case: `known_gap_performance_sustained_nan_*` below.
-const GAP_SUSTAINED: &str = "performance: valid with a NaN sustained figure";
-
-/// A valid run with a negative torque-converter loss: the converter creates energy. Two
-/// mechanisms, both with documents `validate` accepts (minimal cases: `known_gap_converter_*`):
-/// - a high stall torque ratio with a late coupling point: with the linear
-///   TR(SR) = TR0 - (TR0 - 1)·SR/SRc the efficiency SR·TR peaks at TR0²·SRc / (4 (TR0 - 1)),
-///   above 1 e.g. for TR0 = 3.25, SRc = 0.95 (1.115);
-/// - a CVT whose launch ratio spins the turbine faster than the engine's maximum speed below
-///   the lock-up speed: the pump speed is clamped to the maximum while the turbine keeps its
-///   speed and the converter still multiplies torque (turbine power above pump power).
-const GAP_CONVERTER: &str = "torque converter creating energy: negative converter loss";
-
-/// Every known gap the properties step over (and count). Each has an ignored regression test
-/// asserting the intended behaviour; fixing the gap means deleting its exemption and the
-/// `#[ignore]`.
-const KNOWN_GAPS: [&str; 3] = [GAP_STANDSTILL, GAP_SUSTAINED, GAP_CONVERTER];
-
-/// Whether the document's converter can create energy by either mechanism of
-/// [`GAP_CONVERTER`].
-fn converter_gains(doc: &VehicleDoc) -> bool {
-    doc.torque_converter.as_ref().is_some_and(|tc| {
-        let (tr0, src) = (tc.stall_torque_ratio, tc.coupling_speed_ratio);
-        let efficiency_above_one = tr0 * tr0 * src > 4.0 * (tr0 - 1.0);
-        let w_out_at_lockup =
-            kph_to_mps(tc.lockup_speed_kph) / doc.tire_rolling_radius_m * doc.final_drive.ratio;
-        let turbine_rpm = doc.cvt.max_ratio * w_out_at_lockup * 30.0 / std::f64::consts::PI;
-        efficiency_above_one || turbine_rpm > doc.engine.max_speed_rpm
-    })
-}
+/// Every known gap the properties step over (and count). Each would have an ignored regression
+/// test asserting the intended behaviour; fixing the gap means deleting its exemption and the
+/// `#[ignore]`. The three found by these properties (a standstill run valid with an infinite
+/// L/100 km, a valid performance report with a NaN sustained figure, a torque converter creating
+/// energy) are fixed; their cases below are regression tests now.
+const KNOWN_GAPS: [&str; 0] = [];
 
 // ---------------------------------------------------------------------------------------------
 // The independent check of a run
@@ -695,7 +664,7 @@ fn run_and_check(
         return Ok(());
     }
     tally.borrow_mut().valid += 1;
-    check_valid_run(doc, cycle, method, &r, tally)
+    check_valid_run(doc, cycle, method, &r)
 }
 
 /// The independent check of a run marked valid.
@@ -704,7 +673,6 @@ fn check_valid_run(
     cycle: &Cycle,
     method: Method,
     r: &RunResult,
-    tally: &RefCell<Tally>,
 ) -> Result<(), TestCaseError> {
     let s = &r.summary;
     let a = &s.energy_audit;
@@ -751,14 +719,6 @@ fn check_valid_run(
         numbers.push(("phase.distance_km", p.distance_km));
     }
     for (name, v) in &numbers {
-        if *name == "l_per_100km_unadjusted" && s.distance_km == 0.0 && *v == f64::INFINITY {
-            *tally
-                .borrow_mut()
-                .known_gaps
-                .entry(GAP_STANDSTILL)
-                .or_default() += 1;
-            continue;
-        }
         prop_assert!(v.is_finite(), "valid run with {} = {}", name, v);
     }
     // The audit closes.
@@ -773,14 +733,6 @@ fn check_valid_run(
         ("audit.aero_kj", a.aero_kj),
         ("audit.rolling_kj", a.rolling_kj),
     ]) {
-        if *name == "audit.torque_converter_loss_kj" && *v < -round_off && converter_gains(doc) {
-            *tally
-                .borrow_mut()
-                .known_gaps
-                .entry(GAP_CONVERTER)
-                .or_default() += 1;
-            continue;
-        }
         prop_assert!(*v >= -round_off, "valid run with {} = {} kJ", name, v);
     }
     prop_assert!(s.fuel_g >= 0.0, "valid run with fuel {} g", s.fuel_g);
@@ -829,7 +781,7 @@ fn check_valid_run(
 
 /// Kinematic: the trace is imposed, and the power reaching the road (wheel power less friction
 /// braking) covers the road load recomputed here from the document, apart from stretches under
-/// 2 s. Steps at standstill carry no power and are not judged.
+/// 2 s or costing the car less than the trace's 2 mph. Steps at standstill carry no power and are not judged.
 fn check_kinematic_trace(
     doc: &VehicleDoc,
     cycle: &Cycle,
@@ -843,6 +795,9 @@ fn check_kinematic_trace(
     let aero = 0.5 * doc.air_density_kg_per_m3 * doc.drag_coefficient * doc.frontal_area_m2;
     let mut run_s = 0.0;
     let mut run_from = 0.0;
+    let mut deficit_mps = 0.0;
+    // A shortfall is tolerated for 2 s, or longer while it costs no more than the trace's 2 mph.
+    let tol_mps = 2.0 * M_PER_MILE / 3600.0;
     for k in 0..trace.len() {
         let dt = cycle.time_s[k + 1] - cycle.time_s[k];
         let (v0, v1) = (cycle.speed_mps[k], cycle.speed_mps[k + 1]);
@@ -867,17 +822,21 @@ fn check_kinematic_trace(
         if short {
             if run_s == 0.0 {
                 run_from = trace.time_s[k] - 0.5 * dt;
+                deficit_mps = 0.0;
             }
             run_s += dt;
+            // The speed the car would lose against the trace: the undelivered force's impulse.
+            deficit_mps += (f_req * v - delivered_w) / v / m_eq * dt;
             prop_assert!(
-                run_s < 2.0,
+                run_s < 2.0 || deficit_mps <= tol_mps,
                 "valid run, but from t = {} s the road got less than the road load for {} s \
-                 ({:.0} W of {:.0} W at row {})",
+                 ({:.0} W of {:.0} W at row {}), {:.2} km/h lost",
                 run_from,
                 run_s,
                 delivered_w,
                 f_req * v,
-                k
+                k,
+                deficit_mps * 3.6
             );
         } else {
             run_s = 0.0;
@@ -1146,15 +1105,7 @@ fn performance_on_random_documents() {
                     ("sustained.t_0_96_kph_s", s.t_0_96_kph_s),
                     ("sustained.t_80_129_kph_s", s.t_80_129_kph_s),
                 ];
-                if sustained.iter().any(|(_, v)| v.is_nan()) {
-                    *tally
-                        .borrow_mut()
-                        .known_gaps
-                        .entry(GAP_SUSTAINED)
-                        .or_default() += 1;
-                } else {
-                    figures.extend(sustained);
-                }
+                figures.extend(sustained);
             }
             for (name, v) in figures {
                 prop_assert!(
@@ -1182,10 +1133,10 @@ fn known_gaps_are_listed() {
     assert!(KNOWN_GAPS.iter().all(|g| g.len() < 80));
 }
 
-/// [`GAP_STANDSTILL`]: a valid run must report only finite numbers.
+/// Found by the properties: a standstill run was valid with an infinite L/100 km. A valid run
+/// reports only finite numbers.
 #[test]
-#[ignore = "known gap: a standstill cycle is valid with l_per_100km_unadjusted = inf"]
-fn known_gap_standstill_cycle_is_valid_with_an_infinite_figure() {
+fn standstill_cycle_is_not_valid_with_an_infinite_figure() {
     let idle = Cycle::from_kph("idle", vec![0.0, 1.0, 2.0], vec![0.0, 0.0, 0.0]);
     let r = simulate(&presets::conventional(), &idle, &SimOptions::default()).expect("runs");
     let s = r.summary;
@@ -1196,11 +1147,10 @@ fn known_gap_standstill_cycle_is_valid_with_an_infinite_figure() {
     );
 }
 
-/// [`GAP_SUSTAINED`]: a B-ISG whose CVT tops out at 0.55 (its preset: 2.63) on a 5.4 final drive
+/// Found by the properties: a B-ISG whose CVT tops out at 0.55 (its preset: 2.63) on a 5.4 final drive
 /// never reaches 128.7 km/h from the SOC floor; the report must then not be valid.
 #[test]
-#[ignore = "known gap: performance is valid with sustained.t_80_129_kph_s = NaN"]
-fn known_gap_performance_sustained_nan_in_a_valid_report() {
+fn performance_with_a_nan_sustained_figure_is_not_valid() {
     let mut doc = presets::b_isg();
     doc.cvt.max_ratio = 0.55;
     doc.final_drive.ratio = 5.4;
@@ -1215,11 +1165,10 @@ fn known_gap_performance_sustained_nan_in_a_valid_report() {
 /// Found by the properties (an `energy_audit_open` result of a document `validate` accepts):
 /// a B-ISG with 5 kW of accessories on UDDS misses its energy audit by -19.5 % (-4205 kJ, i.e.
 /// 5 kW over 841 s: accessory energy counted as a sink in steps no source supplies); the SOC
-/// ends at 0.048, far under the 0.52 floor. The run is marked invalid, as it should be, but
-/// ARCHITECTURE.md says the audit closes to round-off for every vehicle.
+/// ended at 0.048. Since the SOC window is a hard limit, the unfed accessory load is reported
+/// as unmet and the audit closes.
 #[test]
-#[ignore = "known gap: the audit of a B-ISG with 5 kW accessories misses by 19 %"]
-fn known_gap_audit_open_with_a_large_accessory_load() {
+fn audit_closes_with_a_large_accessory_load() {
     let mut doc = presets::b_isg();
     doc.accessory_power_w = 5000.0;
     let r = simulate(
@@ -1236,68 +1185,49 @@ fn known_gap_audit_open_with_a_large_accessory_load() {
     );
 }
 
-/// [`GAP_CONVERTER`], at the component: the converter must never deliver more power at the
-/// turbine than it takes at the pump.
+/// Found by the properties: a converter with stall torque ratio 3.25 and coupling speed ratio
+/// 0.95 creates power (with the linear TR(SR) its efficiency SR·TR peaks at
+/// TR0²·SRc / (4 (TR0 - 1)) = 1.115). Such a document is now refused, naming both fields; the
+/// converter at the largest accepted coupling ratio never delivers more than it takes.
 #[test]
-#[ignore = "known gap: a converter with stall TR 3.25 and coupling SR 0.95 creates power"]
-fn known_gap_converter_creates_power_at_the_component() {
+fn a_converter_that_would_create_power_is_refused() {
     use sim_core::components::torque_converter::TorqueConverter;
-    let mut doc = presets::conventional();
-    let tc = doc
-        .torque_converter
-        .as_mut()
-        .expect("the conventional has a converter");
-    tc.stall_torque_ratio = 3.25;
-    tc.coupling_speed_ratio = 0.95;
-    doc.validate().expect("validate accepts it");
-    let c = TorqueConverter::from_doc(doc.torque_converter.as_ref().expect("converter"));
-    let wp = 150.0;
-    for i in 0..20 {
-        let wt = wp * f64::from(i) / 20.0;
-        let p = c.at_speeds(wp, wt);
+    for mut doc in [presets::conventional(), presets::b_isg()] {
+        let tc = doc.torque_converter.as_mut().expect("a converter");
+        tc.stall_torque_ratio = 3.25;
+        tc.coupling_speed_ratio = 0.95;
+        let e = doc.validate().expect_err("refused");
+        let text = e.to_string();
         assert!(
-            p.turbine_torque * wt <= p.pump_torque * wp + 1e-9,
-            "SR {}: turbine {:.1} W > pump {:.1} W",
-            wt / wp,
-            p.turbine_torque * wt,
-            p.pump_torque * wp
+            text.contains("torque_converter.coupling_speed_ratio")
+                && text.contains("torque_converter.stall_torque_ratio"),
+            "{text}"
         );
+        let tc = doc.torque_converter.as_mut().expect("a converter");
+        tc.coupling_speed_ratio = 4.0 * (3.25 - 1.0) / (3.25 * 3.25) - 1e-6;
+        doc.validate().expect("the largest accepted coupling ratio");
+        let c = TorqueConverter::from_doc(doc.torque_converter.as_ref().expect("converter"));
+        let wp = 150.0;
+        for i in 0..=40 {
+            let wt = wp * f64::from(i) / 40.0;
+            let p = c.at_speeds(wp, wt);
+            assert!(
+                p.turbine_torque * wt <= p.pump_torque * wp + 1e-9,
+                "SR {}: turbine {:.1} W > pump {:.1} W",
+                wt / wp,
+                p.turbine_torque * wt,
+                p.pump_torque * wp
+            );
+        }
     }
-}
-
-/// [`GAP_CONVERTER`], in a run: a B-ISG with that converter is valid on US06 with a converter
-/// loss of -5.8 kJ.
-#[test]
-#[ignore = "known gap: a valid B-ISG run with a negative torque-converter loss"]
-fn known_gap_converter_negative_loss_in_a_valid_run() {
-    let mut doc = presets::b_isg();
-    let tc = doc
-        .torque_converter
-        .as_mut()
-        .expect("the B-ISG has a converter");
-    tc.stall_torque_ratio = 3.25;
-    tc.coupling_speed_ratio = 0.95;
-    let r = simulate(
-        &doc,
-        &Cycle::builtin("us06").expect("us06"),
-        &SimOptions::default(),
-    )
-    .expect("runs")
-    .summary;
-    assert!(
-        !r.validity.valid || r.energy_audit.torque_converter_loss_kj >= 0.0,
-        "valid, with converter loss {} kJ",
-        r.energy_audit.torque_converter_loss_kj
-    );
 }
 
 /// Found beside the open audits: the battery is drained past empty. A B-ISG with 4 kW of
 /// accessories ends FTP-75 (kinematic) at SOC -0.114 (and misses its audit by 3 %). The run is
-/// marked invalid (`soc_below_window`), but a charge below zero is not a state a battery has;
-/// the SOC window is not yet a hard limit of the strategy.
+/// marked invalid (`soc_below_window`), but a charge below zero is not a state a battery has.
+/// Fixed by the hard SOC window.
 #[test]
-#[ignore = "known gap: the SOC of a B-ISG with 4 kW accessories goes below zero"]
-fn known_gap_soc_goes_below_zero() {
+fn soc_never_goes_below_zero() {
     let mut doc = presets::b_isg();
     doc.accessory_power_w = 4000.0;
     let opts = SimOptions {
@@ -1362,13 +1292,12 @@ fn runs_are_deterministic_and_recording_the_trace_changes_nothing() {
     );
 }
 
-/// [`GAP_CONVERTER`], second mechanism, in the trace: a conventional vehicle whose CVT launch
-/// ratio is 5.99 (preset 2.63) with a steep schedule (421 rpm/kW) runs UDDS with the converter
-/// open, the turbine at 7161 rpm and the pump (engine) clamped at its 6300 rpm maximum under
-/// positive torque: turbine faster than pump while the pump drives it.
+/// Found by the properties: a conventional vehicle whose CVT launch ratio is 5.99 (preset 2.63)
+/// with a steep schedule (421 rpm/kW) ran UDDS with the converter open, the turbine at 7161 rpm
+/// and the pump (engine) clamped at its 6300 rpm maximum under positive torque. The variator now
+/// keeps the turbine at or below the engine's top speed.
 #[test]
-#[ignore = "known gap: an open converter's turbine outruns a pump clamped at the engine's max speed"]
-fn known_gap_converter_turbine_outruns_the_clamped_pump() {
+fn converter_turbine_stays_below_the_engines_top_speed() {
     let mut doc = presets::conventional();
     doc.cvt.max_ratio = 5.99;
     doc.cvt.schedule_floor_rise_rpm_per_kw = 421.15;
@@ -1383,23 +1312,24 @@ fn known_gap_converter_turbine_outruns_the_clamped_pump() {
         let w_out_rpm =
             t.speed_kph[i] / 3.6 / doc.tire_rolling_radius_m * doc.final_drive.ratio * to_rpm;
         let turbine_rpm = t.cvt_ratio[i] * w_out_rpm;
+        // The turbine never runs faster than the engine's top speed (a faster turbine may still
+        // overrun the pump in a transient: then the wheels drive the pump, which the converter
+        // loss below checks is a loss).
         assert!(
-            t.lockup[i] == 1
-                || t.engine_torque_nm[i] <= 0.0
-                || turbine_rpm <= t.engine_speed_rpm[i],
+            t.lockup[i] == 1 || turbine_rpm <= doc.engine.max_speed_rpm * (1.0 + 1e-9),
             "t = {} s: converter open, turbine {turbine_rpm:.0} rpm, pump {:.0} rpm at {:.1} N·m",
             t.time_s[i],
             t.engine_speed_rpm[i],
             t.engine_torque_nm[i]
         );
     }
+    assert!(r.summary.energy_audit.torque_converter_loss_kj >= 0.0);
 }
 
-/// [`GAP_CONVERTER`], second mechanism, in a valid run: the same CVT in a B-ISG is valid on
-/// UDDS with a converter loss of -22.3 kJ.
+/// Found by the properties: the same CVT in a B-ISG was valid on UDDS with a converter loss of
+/// -22.3 kJ.
 #[test]
-#[ignore = "known gap: a valid B-ISG run with a negative torque-converter loss (CVT overspeed)"]
-fn known_gap_converter_negative_loss_from_the_clamped_pump() {
+fn converter_loss_is_not_negative_with_a_cvt_overspeed() {
     let mut doc = presets::b_isg();
     doc.cvt.max_ratio = 5.99;
     doc.cvt.schedule_floor_rise_rpm_per_kw = 421.15;

@@ -97,7 +97,32 @@ impl PerformanceReport {
                 self.gradeability_pct_at_88_kph,
                 "gradeability",
             ),
-        ] {
+        ]
+        .into_iter()
+        .chain(self.sustained.iter().flat_map(|s| {
+            [
+                (
+                    "sustained.peak_accel_mps2",
+                    s.peak_accel_mps2,
+                    "sustained launch",
+                ),
+                (
+                    "sustained.t_0_48_kph_s",
+                    s.t_0_48_kph_s,
+                    "sustained 0-48 km/h",
+                ),
+                (
+                    "sustained.t_0_96_kph_s",
+                    s.t_0_96_kph_s,
+                    "sustained 0-96 km/h",
+                ),
+                (
+                    "sustained.t_80_129_kph_s",
+                    s.t_80_129_kph_s,
+                    "sustained 80-129 km/h",
+                ),
+            ]
+        })) {
             if !value.is_finite() {
                 v.push(RunViolation {
                     kind: ViolationKind::TestIncomplete,

@@ -435,7 +435,14 @@ pub fn check_finite(out: &mut Validity, values: &[(&str, f64)]) {
                 value: v,
                 limit: 0.0,
                 unit: "",
-                message: format!("{name} is {v}, not a number that can be reported"),
+                message: if v == f64::INFINITY && name.starts_with("mpg") {
+                    format!(
+                        "{name} is unbounded: no fuel was burnt (the battery drove the whole \
+                         run), so there is no fuel economy to report"
+                    )
+                } else {
+                    format!("{name} is {v}, not a number that can be reported")
+                },
             });
         }
     }

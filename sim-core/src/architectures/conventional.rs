@@ -258,7 +258,12 @@ impl Conventional {
             // Converter open (launch, creep, standstill): the CVT follows the same schedule
             // with the turbine as its input, which holds the launch ratio at low speed.
             let opt = self.optimal_speed.eval(p_demand);
-            let rt = self.cvt.scheduled_ratio(w_out, p_demand, opt);
+            let mut rt = self.cvt.scheduled_ratio(w_out, p_demand, opt);
+            // The turbine may not outrun the engine's top speed (with the pump held there, a
+            // faster turbine under drive torque would make the converter create power).
+            if w_out > 0.0 {
+                rt = rt.min(e.max_speed / w_out).max(self.cvt.min_ratio);
+            }
             let w_t = rt * w_out;
             let t_t_req = self.cvt.variator_input_torque(t_out_req, rt);
             let point = match &self.converter {

@@ -833,6 +833,12 @@ impl Hybrid {
             )
         } else {
             let Some(tc) = &b.converter else { return };
+            // The turbine may not outrun the engine's top speed (see `Conventional::step`).
+            let ratio = if ctx.w_out > 0.0 {
+                ratio.min(e.max_speed / ctx.w_out).max(b.cvt.min_ratio)
+            } else {
+                ratio
+            };
             let w_t = ratio * ctx.w_out;
             let t_t_req = b.cvt.variator_input_torque(t_out, ratio);
             let creep = tc.at_speeds(e.idle_speed, w_t);

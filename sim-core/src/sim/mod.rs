@@ -401,11 +401,10 @@ impl Recorder {
             &[
                 ("fuel_g", self.fuel_g),
                 ("distance_km", self.distance_m),
-                // A run on the battery alone burns no fuel: its mpg is unbounded, not wrong.
-                (
-                    "mpg_unadjusted",
-                    if self.fuel_g == 0.0 { 0.0 } else { mpg_u },
-                ),
+                // A run on the battery alone burns no fuel: its mpg is unbounded, and refused
+                // as a figure (JSON has no infinity; it would print as null).
+                ("mpg_unadjusted", mpg_u),
+                ("l_per_100km_unadjusted", mpg_to_l_per_100km(mpg_u)),
                 ("soc_end", self.soc_end),
                 ("battery_net_kj", self.audit_j.battery_kj),
                 ("fuel_kj", self.audit_j.fuel_kj),
