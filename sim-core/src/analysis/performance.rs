@@ -271,7 +271,7 @@ fn wot_step(veh: &Conventional, s: &mut WotState, target: f64) {
     let fd = veh.final_drive.ratio;
     let w_out = s.v / r * fd;
     let build = if e.torque_build_up_time_s > 0.0 {
-        1.0 - (-s.t / e.torque_build_up_time_s).exp()
+        1.0 - libm::exp(-s.t / e.torque_build_up_time_s)
     } else {
         1.0
     };
@@ -414,7 +414,7 @@ fn hybrid_launch(h: &Hybrid, soc: f64) -> Launch {
     while t < LAUNCH_LIMIT_S && times.iter().any(|x| x.is_nan()) {
         let f_power = if t < built_up {
             let frac = if tau > 0.0 {
-                1.0 - (-(t + HYBRID_DT_S) / tau).exp()
+                1.0 - libm::exp(-(t + HYBRID_DT_S) / tau)
             } else {
                 1.0
             };

@@ -325,7 +325,7 @@ impl Conventional {
         let p_j = inertia_power(w_e);
         state.engine_speed = w_e;
         let cold = if d.cold_start {
-            self.cold_start.0 * (-d.time_s / self.cold_start.1).exp()
+            self.cold_start.0 * libm::exp(-d.time_s / self.cold_start.1)
         } else {
             0.0
         };

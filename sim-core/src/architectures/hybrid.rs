@@ -371,7 +371,7 @@ impl Hybrid {
             + CRANKING_TIME_S * (-e.closed_throttle_torque(0.5 * idle)) * 0.5 * idle;
         let mut engine_points = Vec::with_capacity(ENGINE_LEVELS + 4);
         for i in 1..=ENGINE_LEVELS {
-            let p = 0.9 * e.peak_power_w * (i as f64 / ENGINE_LEVELS as f64).powf(1.5);
+            let p = 0.9 * e.peak_power_w * libm::pow(i as f64 / ENGINE_LEVELS as f64, 1.5);
             let w = base.optimal_speed.eval(p);
             engine_points.push((w, (p / w).min(e.max_torque(w))));
         }
@@ -440,7 +440,7 @@ impl Hybrid {
             let e = &self.base.engine;
             let top = crate::units::rad_per_s_to_rpm(e.peak_power_speed);
             let n = FULL_LOAD_EVT_SPEEDS;
-            let speeds = (0..n).map(|i| 1000.0 * (top / 1000.0).powf(i as f64 / (n - 1) as f64));
+            let speeds = (0..n).map(|i| 1000.0 * libm::pow(top / 1000.0, i as f64 / (n - 1) as f64));
             self.evt_engine_speeds.extend(evt_engine_points(e, speeds));
         }
         self
@@ -1296,7 +1296,7 @@ impl Hybrid {
         let dt = d.dt_s;
         let started = o.engine_on && !state.engine_on;
         let cold = if d.cold_start {
-            self.base.cold_start.0 * (-d.time_s / self.base.cold_start.1).exp()
+            self.base.cold_start.0 * libm::exp(-d.time_s / self.base.cold_start.1)
         } else {
             0.0
         };

@@ -75,8 +75,8 @@ impl Chassis {
         let (sin, cos) = if grade == 0.0 {
             (0.0, 1.0)
         } else {
-            let th = grade.atan();
-            (th.sin(), th.cos())
+            let th = libm::atan(grade);
+            (libm::sin(th), libm::cos(th))
         };
         let weight = self.mass_kg * GRAVITY_MPS2;
         RoadLoad {
@@ -94,10 +94,10 @@ impl Chassis {
     /// (m/s²) on `grade`: μ times the front normal load after weight transfer, N.
     #[inline]
     pub fn traction_limit_n(&self, a: f64, grade: f64) -> f64 {
-        let th = grade.atan();
+        let th = libm::atan(grade);
         let weight = self.mass_kg * GRAVITY_MPS2;
-        let front_normal = weight * th.cos() * self.front_weight_fraction
-            - self.mass_kg * (a + GRAVITY_MPS2 * th.sin()) * self.cg_height_over_wheelbase;
+        let front_normal = weight * libm::cos(th) * self.front_weight_fraction
+            - self.mass_kg * (a + GRAVITY_MPS2 * libm::sin(th)) * self.cg_height_over_wheelbase;
         self.friction * front_normal.max(0.0)
     }
 }
