@@ -970,9 +970,6 @@ impl Hybrid {
         let t_out = b.final_drive.input_torque(t_wheel);
         if ctx.v <= 0.0 {
             consider(self.stopped(ctx));
-            if ctx.engine_held_on {
-                consider(self.decoupled_idle(ctx, Outcome::default(), 0.0));
-            }
             if ctx.extended {
                 self.strong_neutral_charge(ctx, consider);
             }
@@ -1121,8 +1118,19 @@ impl Hybrid {
         let e = &b.engine;
         let started = !ctx.engine_was_on;
         let w_from = if started { e.idle_speed } else { ctx.w_prev };
-        for k in CHARGE_SPEEDS_OVER_IDLE {
-            let w = (k * e.idle_speed).min(e.max_speed);
+        // Moving, the engine also revs (at its slew rate) towards the input-shaft speed the CVT
+        // needs to take up the drive again: at speed a low-ratio limit puts that speed far above
+        // idle, beyond one step's reach, and a coupled candidate could never be formed.
+        let sync = (ctx.v > 0.0 && ctx.w_out > 0.0).then(|| {
+            let rt = (self.traction_speed(ctx) / ctx.w_out).clamp(b.cvt.min_ratio, b.cvt.max_ratio);
+            self.slewed(ctx, rt * ctx.w_out)
+        });
+        let speeds = CHARGE_SPEEDS_OVER_IDLE
+            .iter()
+            .map(|k| k * e.idle_speed)
+            .chain(sync);
+        for w in speeds {
+            let w = w.clamp(e.idle_speed, e.max_speed);
             let p_j = e.inertia_kg_m2 * (w * w - w_from * w_from) / (2.0 * ctx.dt);
             let w_m = w * self.machine_ratio;
             let t_spin = b.cvt.spin_torque(w);
