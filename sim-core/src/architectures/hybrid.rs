@@ -1125,7 +1125,16 @@ impl Hybrid {
             let rt = (self.traction_speed(ctx) / ctx.w_out).clamp(b.cvt.min_ratio, b.cvt.max_ratio);
             self.slewed(ctx, rt * ctx.w_out)
         });
-        let speeds = CHARGE_SPEEDS_OVER_IDLE
+        // With the driver asking for traction (this is then the fallback of the traction
+        // search), only the revving towards the drive counts: idling would be cheaper in every
+        // single step and the drive would never be taken up.
+        let traction = sync.is_some() && ctx.p_demand > 0.0 && ctx.dt < QUASI_STATIC_DT_S;
+        let idle_multiples: &[f64] = if traction {
+            &[]
+        } else {
+            &CHARGE_SPEEDS_OVER_IDLE
+        };
+        let speeds = idle_multiples
             .iter()
             .map(|k| k * e.idle_speed)
             .chain(sync);
