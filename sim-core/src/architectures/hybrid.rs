@@ -440,7 +440,8 @@ impl Hybrid {
             let e = &self.base.engine;
             let top = crate::units::rad_per_s_to_rpm(e.peak_power_speed);
             let n = FULL_LOAD_EVT_SPEEDS;
-            let speeds = (0..n).map(|i| 1000.0 * libm::pow(top / 1000.0, i as f64 / (n - 1) as f64));
+            let speeds =
+                (0..n).map(|i| 1000.0 * libm::pow(top / 1000.0, i as f64 / (n - 1) as f64));
             self.evt_engine_speeds.extend(evt_engine_points(e, speeds));
         }
         self
@@ -1134,10 +1135,7 @@ impl Hybrid {
         } else {
             &CHARGE_SPEEDS_OVER_IDLE
         };
-        let speeds = idle_multiples
-            .iter()
-            .map(|k| k * e.idle_speed)
-            .chain(sync);
+        let speeds = idle_multiples.iter().map(|k| k * e.idle_speed).chain(sync);
         for w in speeds {
             let w = w.clamp(e.idle_speed, e.max_speed);
             let p_j = e.inertia_kg_m2 * (w * w - w_from * w_from) / (2.0 * ctx.dt);
