@@ -471,7 +471,8 @@ fn run_simulate(args: &SimulateArgs, allow: bool) -> Result<(), CliError> {
     };
     let options = SimOptions {
         method: args.method,
-        record_trace: args.trace_csv.is_some(),
+        // Always recorded: the summary then carries the trace's digest.
+        record_trace: true,
         ..SimOptions::default()
     };
     let result = simulate(&doc, &cycle, &options)?;

@@ -72,6 +72,46 @@ fn home_page_shows_urban_mpg_computed_in_the_browser() {
     );
 }
 
+/// The page's run (FTP-75, kinematic, the preset) and `hevlab simulate` give the same trace,
+/// bit for bit: their digests (FNV-1a over every channel) are equal.
+#[test]
+fn the_browsers_run_has_the_servers_trace_digest() {
+    if skip_browser() {
+        return;
+    }
+    let server = Server::start(&hevlab_bin(), &web_dir());
+    for arch in [
+        "conventional",
+        "strong-c-isg",
+        "one-mode-evt",
+        "two-mode-evt",
+    ] {
+        let url = format!("{}/?arch={arch}", server.url);
+        let dom = chromium(
+            &url,
+            &["--virtual-time-budget=15000", "--dump-dom"],
+            CHROMIUM_TIMEOUT,
+        );
+        let browser = text_of_testid(&dom, "run-digest")
+            .unwrap_or_else(|| panic!("{arch}: no data-testid=\"run-digest\"; DOM:\n{dom}"));
+        let out = Command::new(hevlab_bin())
+            .args(["simulate", "--arch", arch, "--cycle", "ftp75", "--json"])
+            .output()
+            .expect("hevlab runs");
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        let native: serde_json::Value = serde_json::from_slice(&out.stdout).expect("JSON");
+        assert_eq!(
+            native["trace_digest"].as_str(),
+            Some(browser.as_str()),
+            "{arch}: the browser's FTP-75 trace differs from the server's"
+        );
+    }
+}
+
 /// `hevlab fuel-economy --arch conventional --json`'s `urban.mpg`.
 fn native_urban_mpg() -> f64 {
     native_report("conventional")["urban"]["mpg"]

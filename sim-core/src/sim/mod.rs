@@ -127,6 +127,10 @@ pub struct RunSummary {
     pub energy_audit: EnergyAudit,
     /// Whether the run can be trusted, and why not ([`crate::analysis::validity`]).
     pub validity: Validity,
+    /// Digest of the whole per-step trace ([`Trace::digest`]) when one was recorded: the same
+    /// run gives the same digest natively and in the browser.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub trace_digest: Option<String>,
 }
 
 /// A run: its summary and, if asked for, its trace.
@@ -452,6 +456,7 @@ impl Recorder {
                     .collect(),
                 energy_audit: audit,
                 validity,
+                trace_digest: self.trace.as_ref().map(Trace::digest),
             },
             trace: self.trace,
         }

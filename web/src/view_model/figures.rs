@@ -363,6 +363,9 @@ pub fn run_view(cycle_name: &str, s: &RunSummary, hybrid: bool, units: Units) ->
             "battery-net",
         ));
     }
+    if let Some(d) = &s.trace_digest {
+        items.push(("Trace digest (FNV-1a)", d.clone(), "run-digest"));
+    }
     items.push((
         "Speed error (max)",
         format!(
