@@ -1279,7 +1279,15 @@ fn runs_are_deterministic_and_recording_the_trace_changes_nothing() {
             // Bit for bit, NaN included: compare the serialized summaries.
             let json = |s: &sim_core::sim::RunSummary| serde_json::to_string(s).expect("json");
             prop_assert_eq!(json(&a.summary), json(&b.summary));
-            prop_assert_eq!(json(&a.summary), json(&quiet.summary));
+            // Recording adds the trace's digest to the summary and changes nothing else.
+            let digest = ta.map(|t| t.digest());
+            prop_assert_eq!(a.summary.trace_digest.as_deref(), digest.as_deref());
+            prop_assert!(quiet.summary.trace_digest.is_none());
+            let without_digest = sim_core::sim::RunSummary {
+                trace_digest: None,
+                ..a.summary.clone()
+            };
+            prop_assert_eq!(json(&without_digest), json(&quiet.summary));
             if a.summary.validity.valid {
                 tally.borrow_mut().valid += 1;
             } else {
