@@ -6,30 +6,45 @@ use crate::architectures::conventional::StepDemand;
 use crate::architectures::Powertrain;
 use crate::cycles::Cycle;
 
+/// Longest step of the kinematic method, s: a cycle row longer than this (a custom cycle may
+/// have up to 60 s between rows) is split into equal sub-steps along the linear trace, so that
+/// results do not depend on how densely a cycle file is sampled beyond 1 Hz (the built-in cycles'
+/// rate, at which the strategy's decisions were made).
+pub const MAX_STEP_S: f64 = 1.0;
+
 pub(crate) fn run(vehicle: &Powertrain, cycle: &Cycle, cold: bool, rec: &mut Recorder) {
     let mut state = vehicle.initial_state();
     let t0 = cycle.time_s[0];
     for k in 0..cycle.len() - 1 {
-        let dt = cycle.time_s[k + 1] - cycle.time_s[k];
-        let (v0, v1) = (cycle.speed_mps[k], cycle.speed_mps[k + 1]);
-        let demand = StepDemand {
-            time_s: 0.5 * (cycle.time_s[k] + cycle.time_s[k + 1]) - t0,
-            dt_s: dt,
-            speed_mps: 0.5 * (v0 + v1),
-            accel_mps2: (v1 - v0) / dt,
-            grade: 0.5 * (cycle.grade[k] + cycle.grade[k + 1]),
-            cold_start: cold,
-            engine_torque_fraction: 1.0,
-        };
-        let r = vehicle.step(&mut state, &demand);
-        rec.step(
-            demand.time_s,
-            dt,
-            demand.speed_mps,
-            demand.speed_mps,
-            demand.speed_mps * dt,
-            &r,
-        );
+        let (ta, tb) = (cycle.time_s[k], cycle.time_s[k + 1]);
+        let (va, vb) = (cycle.speed_mps[k], cycle.speed_mps[k + 1]);
+        let n = ((tb - ta) / MAX_STEP_S).ceil().max(1.0) as usize;
+        let dt = (tb - ta) / n as f64;
+        let accel = (vb - va) / (tb - ta);
+        let grade = 0.5 * (cycle.grade[k] + cycle.grade[k + 1]);
+        for i in 0..n {
+            let t = ta + i as f64 * dt;
+            let v0 = va + accel * (t - ta);
+            let v1 = v0 + accel * dt;
+            let demand = StepDemand {
+                time_s: t + 0.5 * dt - t0,
+                dt_s: dt,
+                speed_mps: 0.5 * (v0 + v1),
+                accel_mps2: accel,
+                grade,
+                cold_start: cold,
+                engine_torque_fraction: 1.0,
+            };
+            let r = vehicle.step(&mut state, &demand);
+            rec.step(
+                demand.time_s,
+                dt,
+                demand.speed_mps,
+                demand.speed_mps,
+                demand.speed_mps * dt,
+                &r,
+            );
+        }
         rec.speed_error(0.0);
     }
 }
