@@ -22,15 +22,25 @@ pub(crate) fn run(vehicle: &Powertrain, cycle: &Cycle, cold: bool, rec: &mut Rec
         let dt = (tb - ta) / n as f64;
         let accel = (vb - va) / (tb - ta);
         let grade = 0.5 * (cycle.grade[k] + cycle.grade[k + 1]);
+        // Sub-step ends along the row; the row's own end points exactly (a 1 Hz row is one
+        // step, computed as before).
+        let at = |i: usize| -> (f64, f64) {
+            if i == 0 {
+                (ta, va)
+            } else if i == n {
+                (tb, vb)
+            } else {
+                let t = ta + i as f64 * dt;
+                (t, va + accel * (t - ta))
+            }
+        };
         for i in 0..n {
-            let t = ta + i as f64 * dt;
-            let v0 = va + accel * (t - ta);
-            let v1 = v0 + accel * dt;
+            let ((t, v0), (t1, v1)) = (at(i), at(i + 1));
             let demand = StepDemand {
-                time_s: t + 0.5 * dt - t0,
+                time_s: 0.5 * (t + t1) - t0,
                 dt_s: dt,
                 speed_mps: 0.5 * (v0 + v1),
-                accel_mps2: accel,
+                accel_mps2: (v1 - v0) / dt,
                 grade,
                 cold_start: cold,
                 engine_torque_fraction: 1.0,
