@@ -57,6 +57,11 @@ pub const START_RESERVE_ACCESSORY_S: f64 = 2.0;
 /// most in short steps (the dynamic method's 0.1 s), where the strategy would otherwise start and
 /// stop the engine every few tenths of a second at the machine's torque limit.
 pub const MIN_ENGINE_ON_S: f64 = 4.0;
+/// The strategy keeps (or turns) the engine off only if the battery could carry the step's
+/// discharge this long above its reserve, s: the 1 Hz schedule's resolution, at which the
+/// paper's strategy decides, so that shorter integration steps (the dynamic method's 0.1 s) do
+/// not thin the margin; at 1 s steps it is the end-of-step check itself.
+pub const ENGINE_OFF_HORIZON_S: f64 = 1.0;
 /// Number of engine power levels enumerated along the best-efficiency line.
 const ENGINE_LEVELS: usize = 10;
 /// Regeneration shares tried when braking.
@@ -524,6 +529,17 @@ impl Hybrid {
                 return None;
             }
         } else if (current > 0.0 && soc_next < floor) || (current < 0.0 && soc_next > st.soc_max) {
+            return None;
+        }
+        // Engine off on the battery: only if the battery could carry this discharge for
+        // ENGINE_OFF_HORIZON_S above its reserve, whatever the step. Otherwise the margin
+        // shrinks with the integration step: in 0.1 s steps the engine stops with a tenth of a
+        // second of electric drive left and restarts at once.
+        if !o.engine_on
+            && current > 0.0
+            && ctx.dt < ENGINE_OFF_HORIZON_S
+            && b.soc_after(ctx.soc, current, ENGINE_OFF_HORIZON_S) < floor
+        {
             return None;
         }
         // Stopping the engine needs the reserve when the battery discharges (above); when it
