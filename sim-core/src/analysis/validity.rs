@@ -464,11 +464,6 @@ pub(crate) fn under(x: f64, limit: f64) -> bool {
     )
 }
 
-/// The tolerance band's half-width in km/h (for display).
-pub fn trace_tolerance_kph() -> f64 {
-    mps_to_kph(TRACE_TOLERANCE_MPS)
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
