@@ -436,7 +436,24 @@ pub fn run(cli: Cli) -> Result<(), CliError> {
                 doc.name,
                 sim_core::analysis::performance::PERFORMANCE_RULE
             );
-            emit_report(&report, &report.validity, json, &title, allow)
+            if json {
+                return emit_report(&report, &report.validity, json, &title, allow);
+            }
+            if !report.validity.valid && !allow {
+                return Err(CliError::Invalid {
+                    what: title,
+                    violations: report.validity.lines(),
+                });
+            }
+            emit(
+                format!(
+                    "{title}\n\n{}{}",
+                    performance_table(&report),
+                    invalid_block(&report.validity.lines())
+                )
+                .trim_end(),
+            );
+            Ok(())
         }
         Command::Simulate(args) => run_simulate(&args, allow),
         Command::Preset { arch } => {
@@ -903,6 +920,100 @@ fn read(path: &Path) -> Result<String, CliError> {
         action: format!("cannot read {}", path.display()),
         error,
     })
+}
+
+/// The seven performance figures as a table: rated, sustained (hybrids) and the paper's
+/// constraint with whether it is met.
+fn performance_table(p: &sim_core::analysis::PerformanceReport) -> String {
+    let c = sim_core::optimize::Constraints::default();
+    let s = p.sustained.as_ref();
+    let verdict = |value: f64, bound: Option<sim_core::optimize::Bound>| -> String {
+        let Some(b) = bound else {
+            return String::new();
+        };
+        let (text, met) = match (b.min, b.max) {
+            (_, Some(max)) => (format!("<= {max}"), value <= max),
+            (Some(min), None) => (format!(">= {min}"), value >= min),
+            (None, None) => return String::new(),
+        };
+        format!("{text} {}", if met { "met" } else { "NOT met" })
+    };
+    let row =
+        |label: &str, rated: f64, sustained: Option<f64>, unit: &str, decimals: usize, bound| {
+            vec![
+                label.to_string(),
+                format!("{rated:.decimals$} {unit}"),
+                sustained.map_or_else(|| "-".to_string(), |v| format!("{v:.decimals$} {unit}")),
+                verdict(rated, bound),
+            ]
+        };
+    let rows = vec![
+        row(
+            "0-96 km/h",
+            p.t_0_96_kph_s,
+            s.map(|s| s.t_0_96_kph_s),
+            "s",
+            2,
+            c.t_0_96_kph_s,
+        ),
+        row(
+            "80-129 km/h",
+            p.t_80_129_kph_s,
+            s.map(|s| s.t_80_129_kph_s),
+            "s",
+            2,
+            c.t_80_129_kph_s,
+        ),
+        row(
+            "top speed",
+            p.top_speed_kph,
+            None,
+            "km/h",
+            1,
+            c.top_speed_kph,
+        ),
+        row(
+            "peak acceleration",
+            p.peak_accel_mps2,
+            s.map(|s| s.peak_accel_mps2),
+            "m/s²",
+            2,
+            c.peak_accel_mps2,
+        ),
+        row(
+            "time to peak acceleration",
+            p.time_to_peak_accel_s,
+            None,
+            "s",
+            2,
+            None,
+        ),
+        row(
+            "0-48 km/h",
+            p.t_0_48_kph_s,
+            s.map(|s| s.t_0_48_kph_s),
+            "s",
+            2,
+            None,
+        ),
+        row(
+            "gradeability at 88.5 km/h",
+            p.gradeability_pct_at_88_kph,
+            None,
+            "%",
+            1,
+            None,
+        ),
+    ];
+    let rated = match p.soc {
+        Some(soc) => format!("rated (SOC {soc:.2})"),
+        None => "rated".to_string(),
+    };
+    let sustained = match s {
+        Some(s) => format!("sustained (SOC {:.2})", s.soc),
+        None => "sustained".to_string(),
+    };
+    table::columns(&["test", &rated, &sustained, "paper's constraint"], &rows)
 }
 
 /// The flag printed under a table of an invalid result (empty when valid).

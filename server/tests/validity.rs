@@ -118,3 +118,33 @@ async fn the_api_answers_an_invalid_run_with_valid_false_and_the_reasons() {
     assert!(reasons.iter().all(|r| r["message"].is_string()));
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+#[test]
+fn the_performance_table_shows_the_rated_and_the_sustained_figures() {
+    let out = hevlab(&["performance", "--arch", "strong-c-isg"]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(text.contains("rated (SOC 0.60)"), "{text}");
+    assert!(text.contains("sustained (SOC 0.52)"), "{text}");
+    let json: Value = serde_json::from_slice(
+        &hevlab(&["performance", "--arch", "strong-c-isg", "--json"]).stdout,
+    )
+    .expect("JSON");
+    // The table's 0-96 km/h is the report's, to its two decimals, in both columns.
+    let line = text
+        .lines()
+        .find(|l| l.starts_with("0-96 km/h"))
+        .expect("a 0-96 km/h row");
+    let rated = format!("{:.2} s", json["t_0_96_kph_s"].as_f64().expect("rated"));
+    let sustained = format!(
+        "{:.2} s",
+        json["sustained"]["t_0_96_kph_s"]
+            .as_f64()
+            .expect("sustained")
+    );
+    assert!(line.contains(&rated) && line.contains(&sustained), "{line}");
+}
