@@ -1,7 +1,7 @@
 //! The OpenAPI document (`GET /api/openapi.json`), generated from the handlers' and types'
 //! annotations, and a page that renders it (`GET /api/docs`) with no external assets.
 
-use crate::{api, error, jobs, jobs_api, optimize, store};
+use crate::{api, error, jobs, jobs_api, optimize, serving, store};
 use axum::response::Html;
 use axum::Json;
 use utoipa::OpenApi;
@@ -27,6 +27,7 @@ use utoipa::OpenApi;
         jobs_api::get_job,
         jobs_api::cancel,
         jobs_api::events,
+        serving::metrics,
     ),
     components(schemas(
         error::ErrorEnvelope,
@@ -53,6 +54,7 @@ use utoipa::OpenApi;
     tags(
         (name = "api", description = "Simulation and reference data"),
         (name = "optimize", description = "Traction-motor sizing jobs (queued, durable)"),
+        (name = "operations", description = "Monitoring"),
     )
 )]
 pub struct ApiDoc;

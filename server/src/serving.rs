@@ -174,6 +174,15 @@ impl Metrics {
 
 /// `GET /metrics`: Prometheus text format (queue depth, running jobs, evaluations, compute
 /// admission, connections, request latency histogram).
+#[utoipa::path(
+    get,
+    path = "/metrics",
+    tag = "operations",
+    responses(
+        (status = 200, description = "Prometheus text exposition format (version 0.0.4)", content_type = "text/plain", body = String),
+        (status = 401, description = "An API key is required (servers bound off loopback)", body = crate::error::ErrorEnvelope),
+    )
+)]
 pub async fn metrics(State(state): State<AppState>) -> Response {
     use std::fmt::Write;
     let m = &state.metrics;

@@ -765,6 +765,7 @@ async fn the_openapi_document_and_its_page_are_served() {
         "/optimize/{id}/events",
         "/api/simulate",
         "/api/compare",
+        "/metrics",
     ] {
         assert!(doc["paths"][path].is_object(), "{path} missing");
     }
