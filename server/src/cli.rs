@@ -1078,6 +1078,8 @@ fn serve(args: ServeArgs) -> Result<(), CliError> {
         .with_writer(std::io::stderr)
         .with_max_level(args.log)
         .with_target(false)
+        // Colours on a terminal only: a log file or journal gets plain text.
+        .with_ansi(std::io::stderr().is_terminal())
         .try_init();
     if !args.web_dir.join("index.html").is_file() {
         eprintln!(
