@@ -68,7 +68,9 @@ pub const PERFORMANCE: &str = "The paper requires every design to be as quick as
 /// The speed plot.
 pub const SPEED: &str = "The drive cycle's target speed and the speed the car achieved. In the \
     kinematic method the car follows the trace exactly; the dynamic method adds a driver who \
-    works the pedals and may fall behind when the powertrain runs out of power.";
+    works the pedals and may fall behind when the powertrain runs out of power. Stretches where \
+    the car left the EPA tolerance (±2 mph within ±1 s) for 2 s or more, or could not meet the \
+    demand, are shaded red, and the run is then not a valid result.";
 
 /// The SOC plot.
 pub const SOC: &str = "The battery's state of charge. The strategy keeps it inside the shaded \
