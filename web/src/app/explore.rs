@@ -633,13 +633,30 @@ fn EconomyCard(
 }
 
 /// The warning shown above figures that are not valid results, with every reason.
-fn invalid_box(key: &'static str, title: &'static str, lines: Vec<String>) -> impl IntoView {
+/// The first reasons are shown; the rest fold under "N more".
+fn invalid_box(key: &'static str, title: &'static str, mut lines: Vec<String>) -> impl IntoView {
+    const SHOWN: usize = 3;
+    let rest = if lines.len() > SHOWN {
+        lines.split_off(SHOWN)
+    } else {
+        Vec::new()
+    };
+    let more = (!rest.is_empty()).then(|| {
+        let n = rest.len();
+        view! {
+            <details>
+                <summary>{format!("{n} more reason{}", if n == 1 { "" } else { "s" })}</summary>
+                <ul>{rest.into_iter().map(|l| view! { <li>{l}</li> }).collect_view()}</ul>
+            </details>
+        }
+    });
     view! {
         <div class="invalid-box" role="alert" data-testid=format!("invalid-{key}")>
             <strong>"⚠ " {title}</strong>
             <ul>
                 {lines.into_iter().map(|l| view! { <li>{l}</li> }).collect_view()}
             </ul>
+            {more}
         </div>
     }
 }
