@@ -439,12 +439,7 @@ pub fn run(cli: Cli) -> Result<(), CliError> {
             if json {
                 return emit_report(&report, &report.validity, json, &title, allow);
             }
-            if !report.validity.valid && !allow {
-                return Err(CliError::Invalid {
-                    what: title,
-                    violations: report.validity.lines(),
-                });
-            }
+            refuse_invalid(&title, report.validity.lines(), allow)?;
             emit(
                 format!(
                     "{title}\n\n{}{}",
@@ -864,12 +859,7 @@ fn run_compare(json: bool, allow: bool) -> Result<(), CliError> {
         .iter()
         .flat_map(|r| r.violations.iter().map(move |v| format!("{}: {v}", r.arch)))
         .collect();
-    if !violations.is_empty() && !allow {
-        return Err(CliError::Invalid {
-            what: "Table 1".into(),
-            violations,
-        });
-    }
+    refuse_invalid("Table 1", violations.clone(), allow)?;
     if json {
         emit(&serde_json::to_string_pretty(rows).unwrap_or_default());
         return Ok(());
@@ -1032,6 +1022,18 @@ fn invalid_block(violations: &[String]) -> String {
     out
 }
 
+/// [`CliError::Invalid`] for `what` when it has violations and the user did not pass
+/// `--allow-invalid`.
+fn refuse_invalid(what: &str, violations: Vec<String>, allow: bool) -> Result<(), CliError> {
+    if violations.is_empty() || allow {
+        return Ok(());
+    }
+    Err(CliError::Invalid {
+        what: what.to_string(),
+        violations,
+    })
+}
+
 /// Prints a report as pretty JSON or as a titled table; an invalid one is refused
 /// ([`CliError::Invalid`]) unless `allow`, and then flagged above and below the table.
 fn emit_report(
@@ -1041,12 +1043,7 @@ fn emit_report(
     title: &str,
     allow: bool,
 ) -> Result<(), CliError> {
-    if !validity.valid && !allow {
-        return Err(CliError::Invalid {
-            what: title.to_string(),
-            violations: validity.lines(),
-        });
-    }
+    refuse_invalid(title, validity.lines(), allow)?;
     // Reports are plain structs of numbers and strings: serializing them cannot fail.
     let value = serde_json::to_value(report).unwrap_or_default();
     if json {

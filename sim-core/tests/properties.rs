@@ -17,9 +17,10 @@
 //! `PROPTEST_RNG_SEED` override them for a longer or different search. Run with
 //! `cargo test -p sim-core --test properties -- --nocapture` to see the counts.
 //!
-//! What the properties found is kept as minimal regression tests at the end (`known_gap_*`),
-//! ignored until fixed (`-- --ignored` runs them; each fails today). The properties step over
-//! those known gaps ([`KNOWN_GAPS`]) and count each hit, so that they keep finding new ones.
+//! What the properties found (a standstill run valid with an infinite L/100 km, a valid
+//! performance report with a NaN sustained figure, a torque converter creating energy, an open
+//! audit and a negative SOC with large accessory loads) is fixed and kept as minimal regression
+//! tests at the end. The properties exempt nothing.
 #![cfg(not(target_arch = "wasm32"))]
 
 use proptest::prelude::*;
@@ -102,8 +103,8 @@ fn doc_draw() -> impl Strategy<Value = DocDraw> {
         })
 }
 
-/// Every numeric field of a document with the static range `validate` gives it (ranges that
-/// depend on other fields are given here by their outer bounds; `validate` then rejects the
+/// Every numeric field of a document with the static range `validate` gives it, read from the
+/// document types' `FIELDS` tables (cross-field rules come on top: `validate` then rejects the
 /// inconsistent combinations, which the tests count).
 fn numeric_fields(doc: &mut VehicleDoc) -> Vec<(&'static str, &mut f64, f64, f64)> {
     let VehicleDoc {
@@ -127,140 +128,81 @@ fn numeric_fields(doc: &mut VehicleDoc) -> Vec<(&'static str, &mut f64, f64, f64
         hybrid,
         ..
     } = doc;
-    let mut f: Vec<(&'static str, &mut f64, f64, f64)> = vec![
-        ("mass_kg", mass_kg, 300.0, 10000.0),
-        ("frontal_area_m2", frontal_area_m2, 0.5, 10.0),
-        ("drag_coefficient", drag_coefficient, 0.1, 1.5),
-        ("air_density_kg_per_m3", air_density_kg_per_m3, 0.5, 1.5),
+    let mut f: Vec<(&'static str, &mut f64)> = vec![
+        ("mass_kg", mass_kg),
+        ("frontal_area_m2", frontal_area_m2),
+        ("drag_coefficient", drag_coefficient),
+        ("air_density_kg_per_m3", air_density_kg_per_m3),
         (
             "rolling_resistance_coefficient",
             rolling_resistance_coefficient,
-            0.003,
-            0.05,
         ),
-        ("tire_rolling_radius_m", tire_rolling_radius_m, 0.15, 0.6),
-        ("tire_road_friction", tire_road_friction, 0.1, 1.5),
-        ("wheelbase_m", wheelbase_m, 1.5, 5.0),
-        ("cg_height_m", cg_height_m, 0.2, 1.5),
-        ("front_weight_fraction", front_weight_fraction, 0.3, 0.8),
-        ("wheels_inertia_kg_m2", wheels_inertia_kg_m2, 0.0, 20.0),
-        ("accessory_power_w", accessory_power_w, 0.0, 5000.0),
-        ("final_drive.ratio", &mut final_drive.ratio, 1.0, 10.0),
-        (
-            "final_drive.efficiency",
-            &mut final_drive.efficiency,
-            0.8,
-            1.0,
-        ),
-        ("engine.displacement_l", &mut en.displacement_l, 0.5, 8.0),
-        ("engine.peak_power_w", &mut en.peak_power_w, 10e3, 400e3),
-        ("engine.peak_torque_nm", &mut en.peak_torque_nm, 30.0, 800.0),
+        ("tire_rolling_radius_m", tire_rolling_radius_m),
+        ("tire_road_friction", tire_road_friction),
+        ("wheelbase_m", wheelbase_m),
+        ("cg_height_m", cg_height_m),
+        ("front_weight_fraction", front_weight_fraction),
+        ("wheels_inertia_kg_m2", wheels_inertia_kg_m2),
+        ("accessory_power_w", accessory_power_w),
+        ("final_drive.ratio", &mut final_drive.ratio),
+        ("final_drive.efficiency", &mut final_drive.efficiency),
+        ("engine.displacement_l", &mut en.displacement_l),
+        ("engine.peak_power_w", &mut en.peak_power_w),
+        ("engine.peak_torque_nm", &mut en.peak_torque_nm),
         (
             "engine.peak_torque_speed_rpm",
             &mut en.peak_torque_speed_rpm,
-            1000.0,
-            7000.0,
         ),
-        (
-            "engine.peak_power_speed_rpm",
-            &mut en.peak_power_speed_rpm,
-            1100.0,
-            8000.0,
-        ),
-        (
-            "engine.idle_speed_rpm",
-            &mut en.idle_speed_rpm,
-            400.0,
-            1500.0,
-        ),
-        (
-            "engine.max_speed_rpm",
-            &mut en.max_speed_rpm,
-            1100.0,
-            9000.0,
-        ),
-        ("engine.inertia_kg_m2", &mut en.inertia_kg_m2, 0.0, 2.0),
+        ("engine.peak_power_speed_rpm", &mut en.peak_power_speed_rpm),
+        ("engine.idle_speed_rpm", &mut en.idle_speed_rpm),
+        ("engine.max_speed_rpm", &mut en.max_speed_rpm),
+        ("engine.inertia_kg_m2", &mut en.inertia_kg_m2),
         (
             "engine.torque_build_up_time_s",
             &mut en.torque_build_up_time_s,
-            0.0,
-            3.0,
         ),
         (
             "engine.fuel_cut_off_min_speed_rpm",
             &mut en.fuel_cut_off_min_speed_rpm,
-            400.0,
-            3000.0,
         ),
-        ("cvt.min_ratio", &mut cvt.min_ratio, 0.2, 2.0),
-        ("cvt.max_ratio", &mut cvt.max_ratio, 0.21, 6.0),
-        (
-            "cvt.schedule_floor_rpm",
-            &mut cvt.schedule_floor_rpm,
-            400.0,
-            8000.0,
-        ),
+        ("cvt.min_ratio", &mut cvt.min_ratio),
+        ("cvt.max_ratio", &mut cvt.max_ratio),
+        ("cvt.schedule_floor_rpm", &mut cvt.schedule_floor_rpm),
         (
             "cvt.schedule_floor_rise_rpm_per_kw",
             &mut cvt.schedule_floor_rise_rpm_per_kw,
-            0.0,
-            500.0,
         ),
-        (
-            "cvt.spin_loss_torque_nm",
-            &mut cvt.spin_loss_torque_nm,
-            0.0,
-            30.0,
-        ),
+        ("cvt.spin_loss_torque_nm", &mut cvt.spin_loss_torque_nm),
         (
             "cvt.spin_loss_torque_nm_per_krpm",
             &mut cvt.spin_loss_torque_nm_per_krpm,
-            0.0,
-            10.0,
         ),
-        (
-            "cvt.belt_loss_fraction",
-            &mut cvt.belt_loss_fraction,
-            0.0,
-            0.3,
-        ),
+        ("cvt.belt_loss_fraction", &mut cvt.belt_loss_fraction),
         (
             "cold_start.initial_fuel_penalty_fraction",
             &mut cold_start.initial_fuel_penalty_fraction,
-            0.0,
-            2.0,
         ),
         (
             "cold_start.warm_up_time_constant_s",
             &mut cold_start.warm_up_time_constant_s,
-            1.0,
-            2000.0,
         ),
     ];
     if let Some(tc) = torque_converter.as_mut() {
         f.push((
             "torque_converter.stall_k_factor_rpm_per_sqrt_nm",
             &mut tc.stall_k_factor_rpm_per_sqrt_nm,
-            50.0,
-            400.0,
         ));
         f.push((
             "torque_converter.stall_torque_ratio",
             &mut tc.stall_torque_ratio,
-            1.0,
-            3.5,
         ));
         f.push((
             "torque_converter.coupling_speed_ratio",
             &mut tc.coupling_speed_ratio,
-            0.5,
-            0.95,
         ));
         f.push((
             "torque_converter.lockup_speed_kph",
             &mut tc.lockup_speed_kph,
-            0.0,
-            120.0,
         ));
     }
     if let Some(h) = hybrid.as_mut() {
@@ -276,119 +218,76 @@ fn numeric_fields(doc: &mut VehicleDoc) -> Vec<(&'static str, &mut f64, f64, f64
         for (m, names) in std::iter::once((traction_machine, MACHINE_FIELDS[0]))
             .chain(generator.as_mut().map(|g| (g, MACHINE_FIELDS[1])))
         {
-            f.push((names[0], &mut m.rated_torque_nm, 1.0, 1000.0));
-            f.push((names[1], &mut m.rated_speed_rpm, 1000.0, 30000.0));
-            f.push((names[2], &mut m.base_speed_ratio, 1.0, 30.0));
-            f.push((names[3], &mut m.rotor_inertia_kg_m2, 0.0, 1.0));
+            f.push((names[0], &mut m.rated_torque_nm));
+            f.push((names[1], &mut m.rated_speed_rpm));
+            f.push((names[2], &mut m.base_speed_ratio));
+            f.push((names[3], &mut m.rotor_inertia_kg_m2));
         }
-        f.push(("hybrid.machine_ratio", machine_ratio, 0.2, 5.0));
+        f.push(("hybrid.machine_ratio", machine_ratio));
         f.push((
             "hybrid.machine_coupling_efficiency",
             machine_coupling_efficiency,
-            0.5,
-            1.0,
         ));
         f.push((
             "hybrid.battery.nominal_voltage_v",
             &mut battery.nominal_voltage_v,
-            6.0,
-            1000.0,
         ));
-        f.push((
-            "hybrid.battery.capacity_ah",
-            &mut battery.capacity_ah,
-            0.5,
-            500.0,
-        ));
+        f.push(("hybrid.battery.capacity_ah", &mut battery.capacity_ah));
         f.push((
             "hybrid.battery.max_charge_power_w",
             &mut battery.max_charge_power_w,
-            100.0,
-            500_000.0,
         ));
         f.push((
             "hybrid.battery.max_discharge_power_w",
             &mut battery.max_discharge_power_w,
-            100.0,
-            500_000.0,
         ));
         if let Some(e) = evt.as_mut() {
             for r in e.ring_over_sun.iter_mut() {
-                f.push(("hybrid.evt.ring_over_sun[i]", r, 1.2, 5.0));
+                f.push(("hybrid.evt.ring_over_sun[i]", r));
             }
             f.push((
                 "hybrid.evt.motor_reduction_ratio",
                 &mut e.motor_reduction_ratio,
-                0.2,
-                10.0,
             ));
-            f.push((
-                "hybrid.evt.gear_efficiency",
-                &mut e.gear_efficiency,
-                0.8,
-                1.0,
-            ));
+            f.push(("hybrid.evt.gear_efficiency", &mut e.gear_efficiency));
         }
-        f.push((
-            "hybrid.control.weight_engine",
-            &mut k.weight_engine,
-            0.0,
-            10.0,
-        ));
-        f.push((
-            "hybrid.control.weight_machine",
-            &mut k.weight_machine,
-            0.0,
-            10.0,
-        ));
+        f.push(("hybrid.control.weight_engine", &mut k.weight_engine));
+        f.push(("hybrid.control.weight_machine", &mut k.weight_machine));
         f.push((
             "hybrid.control.weight_transmission",
             &mut k.weight_transmission,
-            0.0,
-            10.0,
         ));
-        f.push((
-            "hybrid.control.weight_battery",
-            &mut k.weight_battery,
-            0.0,
-            10.0,
-        ));
+        f.push(("hybrid.control.weight_battery", &mut k.weight_battery));
         f.push((
             "hybrid.control.weight_recharge_base_urban",
             &mut k.weight_recharge_base_urban,
-            0.0,
-            10.0,
         ));
         f.push((
             "hybrid.control.weight_recharge_base_highway",
             &mut k.weight_recharge_base_highway,
-            0.0,
-            10.0,
         ));
         f.push((
             "hybrid.control.weight_recharge_slope",
             &mut k.weight_recharge_slope,
-            -50.0,
-            50.0,
         ));
-        f.push(("hybrid.control.soc_min", &mut k.soc_min, 0.05, 0.95));
-        f.push(("hybrid.control.soc_max", &mut k.soc_max, 0.06, 0.98));
-        f.push(("hybrid.control.soc_target", &mut k.soc_target, 0.05, 0.98));
-        f.push(("hybrid.control.soc_initial", &mut k.soc_initial, 0.05, 0.98));
+        f.push(("hybrid.control.soc_min", &mut k.soc_min));
+        f.push(("hybrid.control.soc_max", &mut k.soc_max));
+        f.push(("hybrid.control.soc_target", &mut k.soc_target));
+        f.push(("hybrid.control.soc_initial", &mut k.soc_initial));
         f.push((
             "hybrid.control.coast_lockup_speed_kph",
             &mut k.coast_lockup_speed_kph,
-            0.0,
-            120.0,
         ));
-        f.push((
-            "hybrid.control.performance_soc",
-            &mut k.performance_soc,
-            0.05,
-            0.98,
-        ));
+        f.push(("hybrid.control.performance_soc", &mut k.performance_soc));
     }
-    f
+    // The ranges come from the document types' own tables (one home for each limit).
+    f.into_iter()
+        .map(|(name, value)| {
+            let l = VehicleDoc::limit(name)
+                .unwrap_or_else(|| panic!("{name} has no range in the document's tables"));
+            (name, value, l.min, l.max)
+        })
+        .collect()
 }
 
 const MACHINE_FIELDS: [[&str; 4]; 2] = [
@@ -535,17 +434,6 @@ fn build_cycle(c: &CycleDraw) -> Cycle {
 }
 
 // ---------------------------------------------------------------------------------------------
-// Known gaps
-// ---------------------------------------------------------------------------------------------
-
-/// Every known gap the properties step over (and count). Each would have an ignored regression
-/// test asserting the intended behaviour; fixing the gap means deleting its exemption and the
-/// `#[ignore]`. The three found by these properties (a standstill run valid with an infinite
-/// L/100 km, a valid performance report with a NaN sustained figure, a torque converter creating
-/// energy) are fixed; their cases below are regression tests now.
-const KNOWN_GAPS: [&str; 0] = [];
-
-// ---------------------------------------------------------------------------------------------
 // The independent check of a run
 // ---------------------------------------------------------------------------------------------
 
@@ -558,8 +446,6 @@ struct Tally {
     invalid: u32,
     /// Invalid results by violation kind (a result counts once per kind).
     by_kind: BTreeMap<&'static str, u32>,
-    /// Valid results that hit a known gap (see [`KNOWN_GAPS`]), by gap.
-    known_gaps: BTreeMap<&'static str, u32>,
     /// The first case of each violation kind that points at a defect rather than at a vehicle
     /// or cycle out of the powertrain's reach (see [`EXAMPLE_KINDS`]), with its message.
     examples: BTreeMap<&'static str, String>,
@@ -602,14 +488,8 @@ impl Tally {
 
     fn print(&self, what: &str) {
         eprintln!(
-            "{what}: {} cases, {} rejected by validate, {} valid, {} invalid {:?}, \
-             known gaps hit {:?}",
-            self.cases,
-            self.rejected_by_validate,
-            self.valid,
-            self.invalid,
-            self.by_kind,
-            self.known_gaps
+            "{what}: {} cases, {} rejected by validate, {} valid, {} invalid {:?}",
+            self.cases, self.rejected_by_validate, self.valid, self.invalid, self.by_kind
         );
         if !self.not_finite.is_empty() {
             eprintln!("{what}: not_finite by figure {:?}", self.not_finite);
@@ -1126,12 +1006,6 @@ fn performance_on_random_documents() {
 // ---------------------------------------------------------------------------------------------
 // Minimal regression cases of what the properties found
 // ---------------------------------------------------------------------------------------------
-
-#[test]
-fn known_gaps_are_listed() {
-    assert!(KNOWN_GAPS.iter().all(|g| !g.is_empty()));
-    assert!(KNOWN_GAPS.iter().all(|g| g.len() < 80));
-}
 
 /// Found by the properties: a standstill run was valid with an infinite L/100 km. A valid run
 /// reports only finite numbers.

@@ -103,12 +103,19 @@ pub struct RunViolation {
 }
 
 /// The validity of a result: valid, or the reasons it is not.
-#[derive(Debug, Clone, PartialEq, Default, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Validity {
     /// No violation.
     pub valid: bool,
     /// Every violation, in the order found.
     pub violations: Vec<RunViolation>,
+}
+
+impl Default for Validity {
+    /// Valid: no violation yet (as [`Validity::ok`]).
+    fn default() -> Validity {
+        Validity::ok()
+    }
 }
 
 impl Validity {
@@ -269,14 +276,7 @@ pub fn check_run(ev: &RunEvidence<'_>) -> Validity {
         .filter(|s| s.breaks_rule())
         .collect();
     for (i, s) in long.iter().take(MAX_LISTED_PER_KIND).enumerate() {
-        let more = if i + 1 == MAX_LISTED_PER_KIND && long.len() > MAX_LISTED_PER_KIND {
-            format!(
-                " ({} more stretches not listed)",
-                long.len() - MAX_LISTED_PER_KIND
-            )
-        } else {
-            String::new()
-        };
+        let more = not_listed(i, long.len(), "stretches");
         let (at, d) = (s.start_s, s.duration_s);
         let what = if s.accessory_unfed_j > 0.0 {
             format!(
@@ -393,14 +393,7 @@ fn trace_excursions(ev: &RunEvidence<'_>, out: &mut Validity) {
         .filter(|e| e.1 - e.0 >= EXCURSION_ALLOWANCE_S || !e.2.is_finite())
         .collect();
     for (i, e) in long.iter().take(MAX_LISTED_PER_KIND).enumerate() {
-        let more = if i + 1 == MAX_LISTED_PER_KIND && long.len() > MAX_LISTED_PER_KIND {
-            format!(
-                " ({} more excursions not listed)",
-                long.len() - MAX_LISTED_PER_KIND
-            )
-        } else {
-            String::new()
-        };
+        let more = not_listed(i, long.len(), "excursions");
         let tol_kph = mps_to_kph(TRACE_TOLERANCE_MPS);
         out.push(RunViolation {
             kind: ViolationKind::TraceMissed,
@@ -420,6 +413,16 @@ fn trace_excursions(ev: &RunEvidence<'_>, out: &mut Validity) {
                 mps_to_kph(e.4),
             ),
         });
+    }
+}
+
+/// The note on the last listed violation of a kind when more were found: `" (3 more
+/// stretches not listed)"` after the [`MAX_LISTED_PER_KIND`]th of them, empty otherwise.
+fn not_listed(i: usize, found: usize, what: &str) -> String {
+    if i + 1 == MAX_LISTED_PER_KIND && found > MAX_LISTED_PER_KIND {
+        format!(" ({} more {what} not listed)", found - MAX_LISTED_PER_KIND)
+    } else {
+        String::new()
     }
 }
 

@@ -78,12 +78,6 @@ const FULL_LOAD_EVT_SPEEDS: usize = 24;
 const TRACTION_BISECTIONS: usize = 12;
 /// Machine torque splits tried for the mild hybrids, as fractions of the envelope.
 const SPLITS: [f64; 9] = [-1.0, -0.6, -0.3, -0.1, 0.0, 0.1, 0.3, 0.6, 1.0];
-/// Rate at which the traction search moves the engine towards its peak-power speed, rad/s²
-/// (the engine's [`crate::components::engine::MAX_SPEED_RATE_RAD_PER_S2`]). A search that took
-/// the most force of each 0.1 s step alone would hold the engine at its present speed (moving it
-/// costs inertia power) and never reach full power.
-pub const TRACTION_ENGINE_RAMP_RAD_PER_S2: f64 =
-    crate::components::engine::MAX_SPEED_RATE_RAD_PER_S2;
 /// Generating shares of the machine envelope tried by the charge-at-rest candidates (engine
 /// running, wheels decoupled or held by the brakes) that keep the battery at its floor.
 const CHARGE_SHARES: [f64; 4] = [0.1, 0.3, 0.6, 1.0];
@@ -385,6 +379,8 @@ impl Hybrid {
             engine_points.push((w, e.max_torque(w)));
         }
         let evt_engine_speeds = evt_engine_points(e, EVT_ENGINE_SPEEDS_RPM.iter().copied());
+        // An energy as a share of the pack's nominal energy.
+        let soc_of = |j: f64| j / (h.battery.nominal_voltage_v * h.battery.capacity_ah * 3600.0);
         Ok(Hybrid {
             arch: doc.architecture,
             layout,
@@ -409,11 +405,11 @@ impl Hybrid {
                 soc_target: c.soc_target,
             },
             start_energy_j,
-            start_soc: start_energy_j
-                / (h.battery.nominal_voltage_v * h.battery.capacity_ah * 3600.0),
-            start_reserve_soc: (START_RESERVE_STARTS * start_energy_j
-                + START_RESERVE_ACCESSORY_S * base.accessory_w)
-                / (h.battery.nominal_voltage_v * h.battery.capacity_ah * 3600.0),
+            start_soc: soc_of(start_energy_j),
+            start_reserve_soc: soc_of(
+                START_RESERVE_STARTS * start_energy_j
+                    + START_RESERVE_ACCESSORY_S * base.accessory_w,
+            ),
             start_fuel_g: START_FUEL_IDLE_SECONDS
                 * base.engine.fuel_rate(base.engine.idle_speed, 0.0),
             soc_initial: c.soc_initial,
@@ -667,7 +663,9 @@ impl Hybrid {
 
     /// The engine speed of the traction search: from the present speed (idle for a start)
     /// towards the speed the CVT schedule gives the demanded power (the peak-power speed at
-    /// full demand) at [`TRACTION_ENGINE_RAMP_RAD_PER_S2`].
+    /// full demand), as far as the engine's slew rate takes it in this step ([`Hybrid::slewed`]).
+    /// Only this towards-power speed is tried in short steps: a point that held the engine
+    /// lower would give a little more force each step and never reach full power.
     fn traction_speed(&self, ctx: &Ctx) -> f64 {
         let b = &self.base;
         let e = &b.engine;
@@ -675,17 +673,7 @@ impl Hybrid {
         let target = (b.cvt.floor_speed + b.cvt.floor_rise_per_w * p)
             .max(b.optimal_speed.eval(p))
             .clamp(e.idle_speed, e.peak_power_speed);
-        let from = if ctx.engine_was_on {
-            ctx.w_prev.max(e.idle_speed)
-        } else {
-            e.idle_speed
-        };
-        let step = TRACTION_ENGINE_RAMP_RAD_PER_S2 * ctx.dt;
-        if from < target {
-            (from + step).min(target)
-        } else {
-            (from - step).max(target)
-        }
+        self.slewed(ctx, target)
     }
 
     /// The largest share of a traction demand some candidate delivers (bisection to

@@ -180,16 +180,8 @@ pub fn simulate(doc: &VehicleDoc, cycle: &Cycle, opts: &SimOptions) -> Result<Ru
         opts.record_trace,
         soc_window,
         vehicle.chassis().equivalent_mass_kg(),
+        vehicle.initial_state().soc,
     );
-    let state0 = vehicle.initial_state();
-    rec.soc_start = state0.soc;
-    rec.soc_end = state0.soc;
-    rec.soc_extremes = SocExtremes {
-        min: state0.soc,
-        min_at_s: 0.0,
-        max: state0.soc,
-        max_at_s: 0.0,
-    };
     match opts.method {
         Method::Kinematic => kinematic::run(&vehicle, cycle, cold, &mut rec),
         Method::Dynamic => dynamic::run(&vehicle, cycle, cold, &mut rec),
@@ -203,9 +195,6 @@ pub(crate) struct Recorder {
     fuel_g: f64,
     cold_g: f64,
     distance_m: f64,
-    err_max: f64,
-    err_sq: f64,
-    err_n: usize,
     unmet_s: f64,
     cut_s: f64,
     on_s: f64,
@@ -215,8 +204,8 @@ pub(crate) struct Recorder {
     phase_bounds: Vec<(String, f64, f64)>,
     phase_acc: Vec<(f64, f64)>,
     trace: Option<Trace>,
-    /// Achieved speed at each cycle sample, m/s (sample 0 is the schedule's).
-    achieved_mps: Vec<f64>,
+    /// Achieved minus scheduled speed at each cycle sample from the second on, m/s.
+    speed_errors_mps: Vec<f64>,
     /// Stretches with an unmet traction demand (start, length), s.
     unmet_stretches: Vec<UnmetStretch>,
     /// The stretch being recorded.
@@ -233,6 +222,7 @@ impl Recorder {
         record: bool,
         soc_window: Option<(f64, f64)>,
         equivalent_mass_kg: f64,
+        soc_start: f64,
     ) -> Recorder {
         let t0 = cycle.time_s[0];
         let phase_bounds = cycle
@@ -251,15 +241,12 @@ impl Recorder {
             fuel_g: 0.0,
             cold_g: 0.0,
             distance_m: 0.0,
-            err_max: 0.0,
-            err_sq: 0.0,
-            err_n: 0,
             unmet_s: 0.0,
             cut_s: 0.0,
             on_s: 0.0,
             starts: 0,
-            soc_start: 0.0,
-            soc_end: 0.0,
+            soc_start,
+            soc_end: soc_start,
             phase_acc: vec![(0.0, 0.0); phase_bounds.len()],
             phase_bounds,
             trace: if record {
@@ -267,18 +254,14 @@ impl Recorder {
             } else {
                 None
             },
-            achieved_mps: {
-                let mut v = Vec::with_capacity(cycle.len());
-                v.push(cycle.speed_mps[0]);
-                v
-            },
+            speed_errors_mps: Vec::with_capacity(cycle.len()),
             unmet_stretches: Vec::new(),
             unmet_open: None,
             equivalent_mass_kg,
             soc_extremes: SocExtremes {
-                min: 0.0,
+                min: soc_start,
                 min_at_s: 0.0,
-                max: 0.0,
+                max: soc_start,
                 max_at_s: 0.0,
             },
             soc_window,
@@ -365,11 +348,7 @@ impl Recorder {
     /// Records the speed error (achieved − scheduled) at the next cycle sample (1, 2, ...).
     #[inline]
     pub(crate) fn speed_error(&mut self, err_mps: f64) {
-        self.achieved_mps.push(err_mps);
-        let e = err_mps.abs() * 3.6;
-        self.err_max = self.err_max.max(e);
-        self.err_sq += e * e;
-        self.err_n += 1;
+        self.speed_errors_mps.push(err_mps);
     }
 
     fn finish(mut self, arch: ArchId, cycle: &Cycle, method: Method) -> RunResult {
@@ -378,19 +357,35 @@ impl Recorder {
         if let Some(s) = self.unmet_open.take() {
             self.unmet_stretches.push(s);
         }
-        // `achieved_mps` holds the errors from sample 1 on: add the schedule back.
-        for (k, a) in self.achieved_mps.iter_mut().enumerate().skip(1) {
-            if let Some(v) = cycle.speed_mps.get(k) {
-                *a += v;
-            }
+        let (mut err_max, mut err_sq) = (0.0_f64, 0.0);
+        for err in &self.speed_errors_mps {
+            let e = err.abs() * 3.6;
+            err_max = err_max.max(e);
+            err_sq += e * e;
         }
+        let err_rms = if self.speed_errors_mps.is_empty() {
+            0.0
+        } else {
+            (err_sq / self.speed_errors_mps.len() as f64).sqrt()
+        };
+        // The achieved speed at each sample: the schedule's at the first, then schedule + error.
+        let achieved_mps: Vec<f64> = cycle.speed_mps[..1]
+            .iter()
+            .copied()
+            .chain(
+                cycle.speed_mps[1..]
+                    .iter()
+                    .zip(&self.speed_errors_mps)
+                    .map(|(v, e)| e + v),
+            )
+            .collect();
         let t0 = cycle.time_s[0];
         let times: Vec<f64> = cycle.time_s.iter().map(|t| t - t0).collect();
         let audit = EnergyAudit::from_joules(self.audit_j);
         let mut validity = check_run(&RunEvidence {
             time_s: &times,
             target_mps: &cycle.speed_mps,
-            achieved_mps: &self.achieved_mps,
+            achieved_mps: &achieved_mps,
             unmet_stretches: &self.unmet_stretches,
             soc_extremes: self.soc_window.map(|_| self.soc_extremes),
             // A run may start outside the window (the paper's 0.69 load case is above its 0.68
@@ -404,7 +399,7 @@ impl Recorder {
             &mut validity,
             &[
                 ("fuel_g", self.fuel_g),
-                ("distance_km", self.distance_m),
+                ("distance_km", self.distance_m / 1000.0),
                 // A run on the battery alone burns no fuel: its mpg is unbounded, and refused
                 // as a figure (JSON has no infinity; it would print as null).
                 ("mpg_unadjusted", mpg_u),
@@ -412,7 +407,7 @@ impl Recorder {
                 ("soc_end", self.soc_end),
                 ("battery_net_kj", self.audit_j.battery_kj),
                 ("fuel_kj", self.audit_j.fuel_kj),
-                ("trace_error_max_kph", self.err_max),
+                ("trace_error_max_kph", err_max),
             ],
         );
         RunResult {
@@ -426,12 +421,8 @@ impl Recorder {
                 distance_km: self.distance_m / 1000.0,
                 mpg_unadjusted: mpg_u,
                 l_per_100km_unadjusted: mpg_to_l_per_100km(mpg_u),
-                trace_error_max_kph: self.err_max,
-                trace_error_rms_kph: if self.err_n > 0 {
-                    (self.err_sq / self.err_n as f64).sqrt()
-                } else {
-                    0.0
-                },
+                trace_error_max_kph: err_max,
+                trace_error_rms_kph: err_rms,
                 time_demand_unmet_s: self.unmet_s,
                 time_fuel_cut_s: self.cut_s,
                 time_engine_on_s: self.on_s,
